@@ -1,0 +1,61 @@
+"""zonoset: sound set arithmetic with zonotopes, constrained zonotopes and H-polytopes.
+
+>>> import zonoset as zs
+>>> Z = zs.Zonotope.from_box([-1, -1], [1, 1])
+>>> float((Z + Z).support([1.0, 1.0]))
+4.0
+"""
+
+from .errors import (
+    DimensionError,
+    EmptySetError,
+    InfeasibleError,
+    NotConvergedError,
+    SolverError,
+    ValidationError,
+    ZonosetError,
+)
+from .io import from_dict, from_json, to_dict, to_json
+from .ops.affine import affine_map, linear_map, project, scale, translate
+from .ops.convert import (
+    chebyshev_center,
+    hpolytope_to_cz,
+    remove_redundant_facets,
+    vertices,
+    zonotope_to_hpolytope,
+    zonotope_volume,
+)
+from .ops.intersection import generalized_intersection, intersect_halfspaces, intersection
+from .ops.minkowski import minkowski_sum
+from .ops.predicates import contains, contains_points, contains_set, is_empty
+from .ops.reduce import (
+    PCA,
+    Combastel,
+    Girard,
+    Scott,
+    compact,
+    reduce_constraints,
+    reduce_cz,
+    reduce_order,
+    remove_redundancy,
+)
+from .ops.sample import sample
+from .ops.support import interval_hull, support, support_points
+from .plotting import plot
+from .sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
+from .tolerances import DEFAULT as DEFAULT_TOLERANCES
+from .tolerances import Tolerances
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ZonosetError", "ValidationError", "DimensionError", "SolverError", "InfeasibleError",
+    "NotConvergedError", "EmptySetError",
+    "ConvexSet", "Zonotope", "ConstrainedZonotope", "HPolytope", "Tolerances", "DEFAULT_TOLERANCES",
+    "translate", "linear_map", "affine_map", "scale", "project", "minkowski_sum", "intersection",
+    "generalized_intersection", "intersect_halfspaces", "support", "support_points", "interval_hull",
+    "contains", "contains_points", "contains_set", "is_empty", "zonotope_to_hpolytope", "hpolytope_to_cz",
+    "vertices", "zonotope_volume", "remove_redundant_facets", "chebyshev_center", "compact", "reduce_order",
+    "reduce_cz", "reduce_constraints", "remove_redundancy", "Girard", "Combastel", "PCA", "Scott", "sample",
+    "to_dict", "from_dict", "to_json", "from_json", "plot", "__version__",
+]

@@ -1,0 +1,50 @@
+"""Exception family of zonoset.
+
+Every error raised on purpose by zonoset derives from :class:`ZonosetError` and
+also from a built-in exception, so callers may catch either::
+
+    try:
+        ...
+    except ValueError:        # or zonoset.ZonosetError
+        ...
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ZonosetError",
+    "ValidationError",
+    "DimensionError",
+    "SolverError",
+    "InfeasibleError",
+    "NotConvergedError",
+    "EmptySetError",
+]
+
+
+class ZonosetError(Exception):
+    """Root of all zonoset errors."""
+
+
+class ValidationError(ZonosetError, ValueError):
+    """An argument has a wrong shape, a non-finite value or an invalid value."""
+
+
+class DimensionError(ZonosetError, ValueError):
+    """Operands of an operation live in spaces of different dimensions."""
+
+
+class SolverError(ZonosetError, RuntimeError):
+    """A numerical solver failed or returned an unreliable answer."""
+
+
+class InfeasibleError(ZonosetError, ValueError):
+    """A problem has no solution (e.g. a tightened constraint set is empty)."""
+
+
+class NotConvergedError(ZonosetError, RuntimeError):
+    """An iterative algorithm hit its iteration bound before converging."""
+
+
+class EmptySetError(ZonosetError, ValueError):
+    """An operation that needs a non-empty set was given an empty one."""

@@ -1,0 +1,1 @@
+"""Free functions on sets: the real API, re-exported from :mod:`zonoset`."""

@@ -1,0 +1,97 @@
+"""Affine operations: translation, linear map, scaling, projection (all exact)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._validate import as_matrix, as_vector
+from ..errors import DimensionError, ValidationError
+from ..sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
+from ..tolerances import DEFAULT, Tolerances
+
+__all__ = ["translate", "linear_map", "affine_map", "scale", "project"]
+
+
+def translate(S: ConvexSet, v: Any) -> ConvexSet:
+    """``S + v`` for a vector ``v`` of shape (n,) (exact, no solver).
+
+    >>> from zonoset import Zonotope
+    >>> translate(Zonotope.from_box([0, 0], [1, 1]), [1.0, 2.0]).center.tolist()
+    [1.5, 2.5]
+    """
+    v = as_vector(v, "v", dim=S.dim)
+    if isinstance(S, Zonotope):
+        return Zonotope(S.center + v, S.generators)
+    if isinstance(S, ConstrainedZonotope):
+        return ConstrainedZonotope(S.center + v, S.generators, S.A, S.b)
+    if isinstance(S, HPolytope):
+        return HPolytope(S.H, S.h + S.H @ v, dim=S.dim)
+    raise TypeError(f"translate: expected a zonoset set, got {type(S).__name__}")
+
+
+def linear_map(M: Any, S: ConvexSet, *, tol: Tolerances = DEFAULT) -> ConvexSet:
+    """The image ``M S = {M x : x in S}`` (exact).
+
+    Parameters
+    ----------
+    M : array_like, shape (p, n)
+    S : Zonotope, ConstrainedZonotope or HPolytope of dimension n
+
+    Returns
+    -------
+    Zonotope or ConstrainedZonotope (same type as S, no solver) for zonotopes
+    and CZs. For an HPolytope: an HPolytope ``{y : H M^-1 y <= h}`` when M is
+    square and invertible (rank decided with ``tol.rank``); otherwise the
+    bounded polytope is converted to a CZ (2n LPs) and a CZ is returned.
+    """
+    M = np.atleast_2d(as_matrix(np.atleast_2d(np.asarray(M, dtype=float)), "M", copy=False))
+    if M.shape[1] != S.dim:
+        raise DimensionError(f"linear map: M must have {S.dim} columns (the set's dimension), got shape {M.shape}")
+    if isinstance(S, Zonotope):
+        return Zonotope(M @ S.center, M @ S.generators)
+    if isinstance(S, ConstrainedZonotope):
+        return ConstrainedZonotope(M @ S.center, M @ S.generators, S.A, S.b)
+    if isinstance(S, HPolytope):
+        if M.shape[0] == M.shape[1]:
+            s = np.linalg.svd(M, compute_uv=False)
+            if s[-1] > tol.rank * max(s[0], 1.0):
+                return HPolytope(S.H @ np.linalg.inv(M), S.h, dim=S.dim)
+        cz = ConstrainedZonotope.from_hpolytope(S, tol=tol)
+        return ConstrainedZonotope(M @ cz.center, M @ cz.generators, cz.A, cz.b)
+    raise TypeError(f"linear map: expected a zonoset set, got {type(S).__name__}")
+
+
+def affine_map(M: Any, S: ConvexSet, v: Any) -> ConvexSet:
+    """``M S + v`` (exact); see :func:`linear_map` for the result type."""
+    out = linear_map(M, S)
+    return translate(out, v)
+
+
+def scale(a: float, S: ConvexSet) -> ConvexSet:
+    """``a S = {a x : x in S}`` for a real scalar ``a`` (exact, no solver)."""
+    a = float(a)
+    if not np.isfinite(a):
+        raise ValidationError(f"scale factor must be finite, got {a}")
+    if isinstance(S, HPolytope):
+        if a > 0:
+            return HPolytope(S.H, a * S.h, dim=S.dim)
+        if a < 0:
+            return HPolytope(-S.H, -a * S.h, dim=S.dim)
+        return linear_map(np.zeros((S.dim, S.dim)), S)
+    return linear_map(a * np.eye(S.dim), S)
+
+
+def project(S: ConvexSet, dims: Any) -> ConvexSet:
+    """Exact projection of S onto the coordinates ``dims`` (a sequence of distinct indices).
+
+    Zonotopes and CZs keep their type; an HPolytope (bounded) becomes a CZ.
+    """
+    idx = np.asarray(dims)
+    if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer):
+        raise ValidationError(f"dims must be a non-empty sequence of integers, got {dims!r}")
+    if np.any(idx < 0) or np.any(idx >= S.dim) or len(set(idx.tolist())) != idx.size:
+        raise ValidationError(f"dims must be distinct indices in [0, {S.dim}), got {idx.tolist()}")
+    P = np.eye(S.dim)[idx]
+    return linear_map(P, S if not isinstance(S, HPolytope) else ConstrainedZonotope.from_hpolytope(S))

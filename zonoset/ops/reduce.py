@@ -1,0 +1,262 @@
+"""Order reduction (outer) and exact compaction of zonotopes and constrained zonotopes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import as_int, as_scalar
+from ..errors import ValidationError
+from ..sets import ConstrainedZonotope, Zonotope
+from ..tolerances import DEFAULT, Tolerances
+
+__all__ = [
+    "compact", "reduce_order", "reduce_cz", "reduce_constraints", "remove_redundancy",
+    "Girard", "Combastel", "PCA", "Scott", "REDUCTION_METHODS",
+]
+
+
+def compact(Z: Zonotope, *, tol: Tolerances = DEFAULT) -> Zonotope:
+    """Drop zero generators and merge parallel ones (exact, no solver).
+
+    Generators ``g`` with ``||g||_2 <= tol.zero_generator * max(1, max ||g_j||)``
+    are dropped; generators whose unit directions agree up to sign (rounded at
+    ``tol.parallel``) are merged into one of summed length, which is exact:
+    ``[-a, a] u ⊕ [-b, b] u = [-(a + b), a + b] u``.
+
+    >>> from zonoset import Zonotope
+    >>> compact(Zonotope([0.0, 0.0], [[1.0, -2.0, 0.0], [1.0, -2.0, 0.0]])).generators.tolist()
+    [[3.0, 3.0]]
+    """
+    G = Z.generators
+    if G.shape[1] == 0:
+        return Z
+    nrm = np.linalg.norm(G, axis=0)
+    keep = nrm > tol.zero_generator * max(1.0, float(nrm.max()))
+    G, nrm = G[:, keep], nrm[keep]
+    if G.shape[1] == 0:
+        return Zonotope(Z.center, np.zeros((Z.dim, 0)))
+    U = G / nrm
+    piv = np.argmax(np.abs(U) > 0.5 / np.sqrt(Z.dim), axis=0)  # a robustly non-zero entry
+    sgn = np.sign(U[piv, np.arange(U.shape[1])])
+    U = U * sgn
+    decimals = max(1, int(round(-np.log10(max(tol.parallel, 1e-15)))))
+    _, inv = np.unique(np.round(U, decimals), axis=1, return_inverse=True)
+    inv = inv.ravel()
+    k = int(inv.max()) + 1
+    if k == G.shape[1]:
+        return Zonotope(Z.center, G)
+    out = np.zeros((Z.dim, k))
+    np.add.at(out.T, inv, (G * sgn).T)
+    return Zonotope(Z.center, out)
+
+
+# ------------------------------------------------------------------------------------------------
+# reduction methods: small frozen objects that cite their paper
+# ------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Girard:
+    """Girard (HSCC 2005): box the generators with the smallest ``||g||_1 - ||g||_inf``."""
+
+    name: str = "girard"
+    reference: str = "A. Girard, Reachability of uncertain linear systems using zonotopes, HSCC 2005"
+
+    def scores(self, G: np.ndarray) -> np.ndarray:
+        return np.abs(G).sum(axis=0) - np.abs(G).max(axis=0)
+
+    def enclose(self, G_red: np.ndarray, G_all: np.ndarray) -> np.ndarray:
+        return np.diag(np.abs(G_red).sum(axis=1))
+
+
+@dataclass(frozen=True)
+class Combastel:
+    """Combastel (IFAC 2003): box the generators of smallest 2-norm."""
+
+    name: str = "combastel"
+    reference: str = "C. Combastel, A state bounding observer based on zonotopes, ECC 2003"
+
+    def scores(self, G: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(G, axis=0)
+
+    def enclose(self, G_red: np.ndarray, G_all: np.ndarray) -> np.ndarray:
+        return np.diag(np.abs(G_red).sum(axis=1))
+
+
+@dataclass(frozen=True)
+class PCA:
+    """Kopetzki, Schürmann, Althoff (2017): oriented box of the reduced generators in their PCA frame."""
+
+    name: str = "pca"
+    reference: str = "A.-K. Kopetzki, B. Schürmann, M. Althoff, Methods for order reduction of zonotopes, CDC 2017"
+
+    def scores(self, G: np.ndarray) -> np.ndarray:
+        return Girard().scores(G)
+
+    def enclose(self, G_red: np.ndarray, G_all: np.ndarray) -> np.ndarray:
+        U, _, _ = np.linalg.svd(np.hstack([G_red, -G_red]), full_matrices=True)
+        return U * np.abs(U.T @ G_red).sum(axis=1)
+
+
+@dataclass(frozen=True)
+class Scott:
+    """Scott et al. (2016) / Chisci et al. (1998): parallelotope in a basis of n dominant generators."""
+
+    name: str = "scott"
+    reference: str = ("J.K. Scott, D.M. Raimondo, G.R. Marseglia, R.D. Braatz, Constrained zonotopes, "
+                      "Automatica 69, 2016 (reduction after L. Chisci et al., Automatica 34, 1998)")
+
+    def scores(self, G: np.ndarray) -> np.ndarray:
+        return Girard().scores(G)
+
+    def enclose(self, G_red: np.ndarray, G_all: np.ndarray) -> np.ndarray:
+        from scipy.linalg import qr
+
+        n = G_red.shape[0]
+        _, _, piv = qr(G_all, pivoting=True, mode="economic")
+        T = G_all[:, piv[:n]]
+        if T.shape[1] < n or np.linalg.cond(T) > 1e8:
+            return Girard().enclose(G_red, G_all)
+        return T * np.abs(np.linalg.solve(T, G_red)).sum(axis=1)
+
+
+REDUCTION_METHODS = {"girard": Girard(), "combastel": Combastel(), "pca": PCA(), "scott": Scott()}
+
+
+def _method(method: Any):
+    if isinstance(method, str):
+        if method not in REDUCTION_METHODS:
+            raise ValidationError(f"method must be one of {sorted(REDUCTION_METHODS)}, got {method!r}")
+        return REDUCTION_METHODS[method]
+    if hasattr(method, "scores") and hasattr(method, "enclose"):
+        return method
+    raise ValidationError(f"method must be a name or a reduction method object, got {type(method).__name__}")
+
+
+def reduce_order(Z: Zonotope, order: float, method: Any = "girard") -> Zonotope:
+    """Outer approximation of Z with at most ``floor(order * n)`` generators.
+
+    The ``floor(order * n) - n`` generators with the largest method score are
+    kept; the others are enclosed by n new generators (a box for Girard and
+    Combastel, an oriented box for PCA and Scott). The result always contains
+    Z. No solver.
+
+    Parameters
+    ----------
+    order : float >= 1
+    method : {"girard", "combastel", "pca", "scott"} or a method object
+        (:class:`Girard`, :class:`Combastel`, :class:`PCA`, :class:`Scott`).
+
+    >>> from zonoset import Zonotope
+    >>> import numpy as np
+    >>> Z = Zonotope(np.zeros(2), np.random.default_rng(0).normal(size=(2, 10)))
+    >>> R = reduce_order(Z, 2)
+    >>> R.n_gens <= 4, bool(R.contains(Z))
+    (True, True)
+    """
+    if not isinstance(Z, Zonotope):
+        raise TypeError(f"reduce_order: expected a Zonotope, got {type(Z).__name__}")
+    order = as_scalar(order, "order")
+    if order < 1:
+        raise ValidationError(f"order must be >= 1, got {order}")
+    meth = _method(method)
+    n, m = Z.dim, Z.n_gens
+    target = int(np.floor(order * n + 1e-12))
+    if m <= target:
+        return Z
+    G = Z.generators
+    keep_n = target - n
+    idx = np.argsort(-meth.scores(G), kind="stable")
+    keep, red = idx[:keep_n], idx[keep_n:]
+    box = meth.enclose(G[:, red], G)
+    return Zonotope(Z.center, np.hstack([G[:, keep], box]))
+
+
+def reduce_cz(Z: ConstrainedZonotope, order: float, method: Any = "girard") -> ConstrainedZonotope:
+    """Outer generator reduction of a CZ through its lifted zonotope.
+
+    ``Z = {x : (x, 0) in L}`` with ``L = ([c; -b], [G; A])``; L is reduced by
+    :func:`reduce_order` (outer) to at most ``max(order * n, n + nc)``
+    generators and split back. The result contains Z (no solver).
+    """
+    if isinstance(Z, Zonotope):
+        return ConstrainedZonotope.from_zonotope(reduce_order(Z, order, method))
+    order = as_scalar(order, "order")
+    if order < 1:
+        raise ValidationError(f"order must be >= 1, got {order}")
+    n, nc = Z.dim, Z.n_cons
+    target = max(int(np.floor(order * n + 1e-12)), n + nc)
+    if Z.n_gens <= target:
+        return Z
+    L = Zonotope(np.concatenate([Z.center, -Z.b]), np.vstack([Z.generators, Z.A]))
+    R = reduce_order(L, target / (n + nc), method)
+    return ConstrainedZonotope(R.center[:n], R.generators[:n], R.generators[n:], -R.center[n:])
+
+
+def reduce_constraints(Z: ConstrainedZonotope, k: int) -> ConstrainedZonotope:
+    """Outer approximation with at most ``k`` equality constraints (Scott et al. 2016, Sec. 4.2).
+
+    One constraint ``A_i xi = b_i`` at a time is solved for a generator
+    variable ``xi_j`` (substituted everywhere) and ``|xi_j| <= 1`` is dropped:
+    the set can only grow. The pair (i, j) minimizes
+    ``||g_j|| * max(0, r_ij - 1)``, with ``r_ij`` the bound on ``|xi_j|``
+    implied by row i over the box (r_ij <= 1 makes the elimination exact).
+    """
+    k = as_int(k, "k", minimum=0)
+    while Z.n_cons > k:
+        Z = _eliminate_one(Z)
+    return Z
+
+
+def _eliminate_one(Z: ConstrainedZonotope) -> ConstrainedZonotope:
+    A, b, G, c = Z.A, Z.b, Z.generators, Z.center
+    absA = np.abs(A)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = (np.abs(b)[:, None] + absA.sum(axis=1, keepdims=True) - absA) / absA
+    r[absA <= 1e-12 * max(1.0, absA.max())] = np.inf
+    if not np.any(np.isfinite(r)):
+        # all-zero constraint rows: either redundant (b = 0) or infeasible
+        if np.any(np.abs(b) > 0):
+            return ConstrainedZonotope.empty(Z.dim)
+        return ConstrainedZonotope(c, G, A[1:], b[1:])
+    cost = np.linalg.norm(G, axis=0)[None, :] * np.maximum(0.0, r - 1.0)
+    cost[~np.isfinite(r)] = np.inf
+    i, j = np.unravel_index(np.argmin(cost), cost.shape)
+    lamG = G[:, j] / A[i, j]
+    lamA = A[:, j] / A[i, j]
+    G2 = G - np.outer(lamG, A[i])
+    c2 = c + lamG * b[i]
+    A2 = A - np.outer(lamA, A[i])
+    b2 = b - lamA * b[i]
+    keep_c = np.arange(G.shape[1]) != j
+    keep_r = np.arange(A.shape[0]) != i
+    return ConstrainedZonotope(c2, G2[:, keep_c], A2[np.ix_(keep_r, keep_c)], b2[keep_r])
+
+
+def remove_redundancy(Z: ConstrainedZonotope, *, tol: Tolerances = DEFAULT) -> ConstrainedZonotope:
+    """Exact clean-up of a CZ: linearly dependent constraints and all-zero generators are removed.
+
+    A generator that is zero in both ``G`` and ``A`` is dropped (exact);
+    constraint rows are reduced to a basis of the row space of ``[A b]``
+    (exact when the system is consistent; an inconsistent system gives the
+    empty CZ). No solver.
+    """
+    G, A, b = Z.generators, Z.A, Z.b
+    colnorm = np.linalg.norm(np.vstack([G, A]), axis=0)
+    keep = colnorm > tol.zero_generator * max(1.0, colnorm.max(initial=0.0))
+    G, A = G[:, keep], A[:, keep]
+    if A.shape[0]:
+        Ab = np.column_stack([A, b])
+        U, s, Vt = np.linalg.svd(Ab, full_matrices=False)
+        smax = s[0] if s.size else 0.0
+        rAb = int(np.sum(s > tol.rank * max(smax, 1.0)))
+        sA = np.linalg.svd(A, compute_uv=False) if A.size else np.zeros(0)
+        rA = int(np.sum(sA > tol.rank * max(smax, 1.0)))
+        if rAb > rA:
+            return ConstrainedZonotope.empty(Z.dim)
+        # A xi = b  <=>  [A b] [xi; -1] = 0  <=>  Vt_r [xi; -1] = 0 (rows of Vt_r span the row space)
+        A = Vt[:rAb, :-1]
+        b = Vt[:rAb, -1]
+    return ConstrainedZonotope(Z.center, G, A.reshape(-1, G.shape[1]), b)

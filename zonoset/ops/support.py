@@ -1,0 +1,125 @@
+"""Support functions, support points and interval hulls (exact)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._validate import directions
+from ..errors import SolverError
+from ..sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
+from ..tolerances import DEFAULT, Tolerances
+from ._lp import feasible_set_lp
+
+__all__ = ["support", "support_points", "interval_hull"]
+
+
+def support(S: ConvexSet, d: Any, *, tol: Tolerances = DEFAULT) -> Any:
+    """Support function ``h_S(d) = max_{x in S} d'x`` (exact).
+
+    Parameters
+    ----------
+    S : Zonotope, ConstrainedZonotope or HPolytope, dimension n
+    d : array_like, shape (n,) or (n, k)
+        One direction, or k directions as columns.
+
+    Returns
+    -------
+    float or numpy.ndarray of shape (k,)
+        ``inf`` where S is unbounded in the direction, ``-inf`` for an empty S.
+
+    Notes
+    -----
+    Zonotope: closed form ``c'd + ||G'd||_1`` (no solver, vectorized).
+    CZ: ``c'd + max {d'G xi : A xi = b, |xi| <= 1}``; HPolytope:
+    ``max {d'x : H x <= h}``. One HiGHS model is built for all k directions
+    and only its objective changes between them.
+
+    Examples
+    --------
+    >>> from zonoset import Zonotope
+    >>> Z = Zonotope([1.0, 0.0], [[1.0, 1.0], [0.0, 2.0]])
+    >>> support(Z, [[1.0, 0.0], [0.0, 1.0]]).tolist()
+    [3.0, 2.0]
+    """
+    vals, _ = _support(S, d, tol, want_points=False)
+    return vals
+
+
+def support_points(S: ConvexSet, d: Any, *, tol: Tolerances = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """Support values (k,) and maximizers (k, n) for directions d of shape (n, k).
+
+    Rows of the maximizer array are ``nan`` where the value is infinite.
+    """
+    D, _single = directions(d, S.dim)
+    return _support(S, D, tol, want_points=True)
+
+
+def _support(S: ConvexSet, d: Any, tol: Tolerances, want_points: bool) -> tuple[Any, Any]:
+    D, single = directions(d, S.dim)
+    if isinstance(S, Zonotope):
+        GD = S.generators.T @ D
+        vals = S.center @ D + np.abs(GD).sum(axis=0)
+        pts = (S.center[:, None] + S.generators @ np.sign(GD)).T if want_points else None
+    elif isinstance(S, (ConstrainedZonotope, HPolytope)):
+        vals, pts = _support_lp(S, D, tol, want_points)
+    else:
+        raise TypeError(f"support: expected a zonoset set, got {type(S).__name__}")
+    if single and not want_points:
+        return float(vals[0]), None
+    return vals, pts
+
+
+def _support_lp(S, D: np.ndarray, tol: Tolerances, want_points: bool):
+    k = D.shape[1]
+    vals = np.empty(k)
+    pts = np.full((k, S.dim), np.nan) if want_points else None
+    is_cz = isinstance(S, ConstrainedZonotope)
+    if is_cz and S.n_gens == 0:
+        ok = np.all(np.abs(S.b) <= tol.feasibility)
+        vals[:] = S.center @ D if ok else -np.inf
+        if want_points and ok:
+            pts[:] = S.center
+        return vals, pts
+    if not is_cz and S.n_facets == 0:
+        vals[:] = np.where(np.all(D == 0, axis=0), 0.0, np.inf)
+        return vals, pts
+    model = feasible_set_lp(S, tol)
+    obj = (S.generators.T @ D) if is_cz else D
+    offset = S.center @ D if is_cz else np.zeros(k)
+    what = f"support function of {S!r}"
+    for j in range(k):
+        model.set_objective(obj[:, j])
+        r = model.solve()
+        if r.status == "optimal":
+            vals[j] = r.objective + offset[j]
+            if want_points:
+                pts[j] = S.center + S.generators @ r.x if is_cz else r.x
+        elif r.status == "infeasible":
+            vals[:] = -np.inf
+            return vals, pts
+        elif r.status == "unbounded":
+            vals[j] = np.inf
+        else:
+            raise SolverError(f"{what}: HiGHS returned '{r.status}' ({r.native_status}) in direction {j}")
+    return vals, pts
+
+
+def interval_hull(S: ConvexSet, *, tol: Tolerances = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """Tightest box ``(lo, hi)`` containing S (exact; each side touches S).
+
+    Zonotope: ``c ± sum_j |G_ij|`` (no solver). CZ and HPolytope: 2n support
+    LPs in one HiGHS model. Unbounded sides are ``±inf``; an empty set gives
+    ``lo = +inf`` and ``hi = -inf``.
+
+    >>> from zonoset import Zonotope
+    >>> [a.tolist() for a in interval_hull(Zonotope([0.0], [[1.0, -2.0]]))]
+    [[-3.0], [3.0]]
+    """
+    n = S.dim
+    if isinstance(S, Zonotope):
+        r = np.abs(S.generators).sum(axis=1)
+        return S.center - r, S.center + r
+    vals = support(S, np.hstack([np.eye(n), -np.eye(n)]), tol=tol)
+    return -vals[n:], vals[:n]

@@ -1,0 +1,185 @@
+"""Common base of the three set types: immutability, operators, delegation.
+
+Operators have one meaning each (see docs/architecture.md):
+
+=====================  =========================================================
+``X + Y``              exact Minkowski sum
+``X + v``, ``X - v``   translation by a vector of shape (n,)
+``M @ X``              linear map (numpy defers: ``__array_ufunc__ = None``)
+``a * X``              scaling by a real scalar
+``-X``                 point reflection
+``X & Y``              exact intersection
+``X - Y`` (set)        refused: use :func:`zonoset.pontryagin_difference`
+=====================  =========================================================
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+
+from ..errors import ValidationError
+from ..tolerances import DEFAULT, Tolerances
+
+
+class ConvexSet:
+    """Abstract base of Zonotope, ConstrainedZonotope and HPolytope."""
+
+    __slots__ = ()
+    __array_ufunc__ = None  # make ``M @ S`` with an ndarray M call S.__rmatmul__
+
+    # --- immutability -------------------------------------------------------------------------
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable")
+
+    def _set(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)
+
+    def __hash__(self) -> int:
+        return id(self)
+
+    def __eq__(self, other: object) -> bool:
+        # ``==`` is identity, never a solver call; use zonoset.set_equal for set equality.
+        return self is other
+
+    def __bool__(self) -> bool:
+        raise TypeError(
+            f"the truth value of a {type(self).__name__} is ambiguous; use .is_empty()"
+        )
+
+    # --- operators -----------------------------------------------------------------------------
+    def __add__(self, other: Any) -> "ConvexSet":
+        from ..ops.affine import translate
+        from ..ops.minkowski import minkowski_sum
+
+        if isinstance(other, ConvexSet):
+            return minkowski_sum(self, other)
+        return translate(self, _vector_operand(other, self.dim, "+"))
+
+    def __radd__(self, other: Any) -> "ConvexSet":
+        return self.__add__(other)
+
+    def __sub__(self, other: Any) -> "ConvexSet":
+        from ..ops.affine import translate
+
+        if isinstance(other, ConvexSet):
+            raise TypeError(
+                "X - Y between sets is ambiguous; use zonoset.pontryagin_difference(X, Y) for "
+                "{x : x + Y ⊆ X}, or X + (-Y) for the Minkowski sum with the reflection"
+            )
+        return translate(self, -_vector_operand(other, self.dim, "-"))
+
+    def __rsub__(self, other: Any) -> "ConvexSet":
+        from ..ops.affine import translate
+
+        return translate(-self, _vector_operand(other, self.dim, "-"))
+
+    def __rmatmul__(self, M: Any) -> "ConvexSet":
+        from ..ops.affine import linear_map
+
+        return linear_map(M, self)
+
+    def __matmul__(self, M: Any) -> "ConvexSet":
+        raise TypeError(
+            "S @ M is not defined; write M @ S for the linear map {M x : x in S}, or use "
+            "zonoset.pontryagin_difference for set differences"
+        )
+
+    def __mul__(self, a: Any) -> "ConvexSet":
+        from ..ops.affine import scale
+
+        if isinstance(a, bool) or not isinstance(a, (numbers.Real, np.floating, np.integer)):
+            raise TypeError(f"{type(self).__name__} * x needs a real scalar x, got {type(a).__name__}")
+        return scale(float(a), self)
+
+    __rmul__ = __mul__
+
+    def __neg__(self) -> "ConvexSet":
+        from ..ops.affine import scale
+
+        return scale(-1.0, self)
+
+    def __and__(self, other: Any) -> "ConvexSet":
+        from ..ops.intersection import intersection
+
+        if not isinstance(other, ConvexSet):
+            return NotImplemented
+        return intersection(self, other)
+
+    # --- delegating methods (the free functions are the real API) ------------------------------
+    def support(self, d: Any, *, tol: Tolerances = DEFAULT) -> Any:
+        """Support function ``h_S(d) = max_{x in S} d'x`` (exact).
+
+        ``d`` of shape (n,) gives a float, (n, k) gives an array (k,). An
+        unbounded direction gives ``inf``; an empty set gives ``-inf``.
+        Solver: none for zonotopes, one LP model (HiGHS) otherwise, built once
+        for all k directions.
+        """
+        from ..ops.support import support
+
+        return support(self, d, tol=tol)
+
+    def contains(self, other: Any, *, tol: Tolerances = DEFAULT, method: str = "auto") -> Any:
+        """Point or set containment; see :func:`zonoset.contains`."""
+        from ..ops.predicates import contains
+
+        return contains(self, other, tol=tol, method=method)
+
+    def is_empty(self, *, tol: Tolerances = DEFAULT) -> bool:
+        """True when the set is empty (one LP; exact up to solver tolerance)."""
+        from ..ops.predicates import is_empty
+
+        return is_empty(self, tol=tol)
+
+    def interval_hull(self, *, tol: Tolerances = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+        """Tightest axis-aligned box ``(lo, hi)`` containing the set (exact)."""
+        from ..ops.support import interval_hull
+
+        return interval_hull(self, tol=tol)
+
+    def bounding_box(self, *, tol: Tolerances = DEFAULT) -> "ConvexSet":
+        """The interval hull as a box Zonotope (outer approximation, tight on every side)."""
+        from .zonotope import Zonotope
+
+        lo, hi = self.interval_hull(tol=tol)
+        return Zonotope.from_box(lo, hi)
+
+    def vertices(self, *, tol: Tolerances = DEFAULT) -> np.ndarray:
+        """Vertices as rows of an array (p, n); exact (see :func:`zonoset.vertices`)."""
+        from ..ops.convert import vertices
+
+        return vertices(self, tol=tol)
+
+    def sample(self, k: int, rng: Any = None) -> np.ndarray:
+        """``k`` points inside the set, shape (k, n); see :func:`zonoset.sample`."""
+        from ..ops.sample import sample
+
+        return sample(self, k, rng)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict of the set (exact round trip through :func:`zonoset.from_dict`)."""
+        from ..io import to_dict
+
+        return to_dict(self)
+
+
+def _vector_operand(v: Any, dim: int, op: str) -> np.ndarray:
+    if isinstance(v, bool):
+        raise TypeError(f"unsupported operand for {op}: bool")
+    a = np.asarray(v, dtype=float) if not isinstance(v, (str, bytes)) else None
+    if a is None or a.dtype == object:
+        raise TypeError(f"unsupported operand for {op}: {type(v).__name__}")
+    if a.shape != (dim,):
+        if a.ndim == 0:
+            raise TypeError(
+                f"S {op} scalar is not defined; translate by a vector of shape ({dim},)"
+            )
+        raise ValidationError(f"translation vector must have shape ({dim},), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValidationError("translation vector must be finite")
+    return a

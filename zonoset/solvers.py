@@ -1,0 +1,474 @@
+"""The single gateway to numerical solvers.
+
+This is the only module of zonoset (and zonoset_mpc) that imports a solver
+package. LPs go to HiGHS (``highspy``); QPs go to Clarabel (interior point,
+robust default) or DAQP (dense active set, fast for small MPC QPs).
+
+Every solve returns a frozen :class:`SolveResult` whose ``status`` is one of
+the closed vocabulary ``"optimal"``, ``"infeasible"``, ``"unbounded"``,
+``"limit"``, ``"error"``. Each backend maps its native statuses through one
+table. Callers that need a number call :meth:`SolveResult.require_optimal`,
+which raises :class:`~zonoset.errors.SolverError` naming the task.
+
+For repeated problems that differ only in vectors (batched support directions,
+MPC steps) build an :class:`LPModel` or :class:`QPModel` once and change only
+the vectors.
+
+LP form (``LPModel``)::
+
+    minimize (or maximize)  c' x
+    subject to              row_lo <= A x <= row_hi,   lb <= x <= ub
+
+QP form (``QPModel``)::
+
+    minimize  0.5 x' P x + q' x
+    subject to  lo <= A x <= hi        (rows with lo == hi are equalities)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import SolverError, ValidationError
+from .tolerances import DEFAULT, Tolerances
+
+__all__ = ["SolveResult", "LPModel", "QPModel", "solve_lp", "QP_BACKENDS", "STATUSES"]
+
+STATUSES = ("optimal", "infeasible", "unbounded", "limit", "error")
+QP_BACKENDS = ("clarabel", "daqp")
+
+Status = Literal["optimal", "infeasible", "unbounded", "limit", "error"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SolveResult:
+    """Outcome of one LP or QP solve.
+
+    Attributes
+    ----------
+    status : str
+        One of ``optimal``, ``infeasible``, ``unbounded``, ``limit``, ``error``.
+    objective : float
+        Objective value (``nan`` unless optimal).
+    x : numpy.ndarray or None
+        Primal solution, shape (n,), when optimal.
+    dual : numpy.ndarray or None
+        Row duals when the backend reports them.
+    backend : str
+        ``"highs"``, ``"clarabel"`` or ``"daqp"``.
+    native_status : str
+        The backend's own status name, for diagnostics.
+    iterations : int
+        Iterations reported by the backend (-1 when unknown).
+    solve_time : float
+        Wall time of the solver call, seconds.
+    """
+
+    status: str
+    objective: float
+    x: np.ndarray | None
+    dual: np.ndarray | None
+    backend: str
+    native_status: str
+    iterations: int
+    solve_time: float
+
+    @property
+    def ok(self) -> bool:
+        """True when the status is ``optimal``."""
+        return self.status == "optimal"
+
+    def require_optimal(self, task: str) -> "SolveResult":
+        """Return self when optimal, else raise SolverError naming ``task``."""
+        if self.status != "optimal":
+            raise SolverError(
+                f"{task}: {self.backend} returned status '{self.status}' ({self.native_status}); "
+                "check the data for very large or very small magnitudes, or loosen the tolerances"
+            )
+        return self
+
+
+# ----------------------------------------------------------------------------------------------
+# HiGHS (LP)
+# ----------------------------------------------------------------------------------------------
+
+_HIGHS_READY = False
+
+
+def _highs():
+    """Import highspy; the first Highs() of a process prints a banner to fd 1, which we silence."""
+    import highspy  # the only import of highspy in the project
+
+    global _HIGHS_READY
+    if not _HIGHS_READY:
+        import os
+        import sys
+
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _HIGHS_READY = True
+    return highspy
+
+
+_HIGHS_STATUS = {
+    "kOptimal": "optimal",
+    "kInfeasible": "infeasible",
+    "kUnbounded": "unbounded",
+    "kUnboundedOrInfeasible": "unbounded_or_infeasible",  # resolved by a second solve
+    "kTimeLimit": "limit",
+    "kIterationLimit": "limit",
+    "kSolutionLimit": "limit",
+    "kObjectiveBound": "limit",
+    "kObjectiveTarget": "limit",
+    "kModelEmpty": "optimal",
+}
+
+
+class LPModel:
+    """A linear program built once and re-solved with changed vectors.
+
+    Parameters
+    ----------
+    c : array_like, shape (n,)
+        Objective.
+    A : array_like or scipy.sparse matrix, shape (k, n), optional
+        Row matrix; ``None`` for bound constraints only.
+    row_lo, row_hi : array_like, shape (k,)
+        Row bounds (``-inf`` / ``inf`` allowed).
+    lb, ub : array_like, shape (n,)
+        Variable bounds (default free).
+    maximize : bool
+        Maximize instead of minimize.
+    tol : Tolerances
+        ``tol.feasibility`` is passed to HiGHS as primal/dual feasibility tolerance.
+
+    Examples
+    --------
+    >>> m = LPModel([1.0, 1.0], [[1.0, 2.0]], [1.0], [np.inf], lb=[0, 0], ub=[10, 10])
+    >>> r = m.solve()
+    >>> r.status, round(r.objective, 6)
+    ('optimal', 0.5)
+    """
+
+    def __init__(
+        self,
+        c: Any,
+        A: Any = None,
+        row_lo: Any = None,
+        row_hi: Any = None,
+        lb: Any = None,
+        ub: Any = None,
+        *,
+        maximize: bool = False,
+        tol: Tolerances = DEFAULT,
+    ) -> None:
+        hs = _highs()
+        c = np.asarray(c, dtype=float).ravel()
+        n = c.shape[0]
+        if A is None:
+            Acsc = sp.csc_matrix((0, n))
+        else:
+            Acsc = sp.csc_matrix(A, dtype=float)
+        k = Acsc.shape[0]
+        if Acsc.shape[1] != n:
+            raise ValidationError(f"LPModel: A must have {n} columns, got shape {Acsc.shape}")
+        row_lo = np.full(k, -np.inf) if row_lo is None else np.asarray(row_lo, float).ravel()
+        row_hi = np.full(k, np.inf) if row_hi is None else np.asarray(row_hi, float).ravel()
+        lb = np.full(n, -np.inf) if lb is None else np.broadcast_to(np.asarray(lb, float), (n,))
+        ub = np.full(n, np.inf) if ub is None else np.broadcast_to(np.asarray(ub, float), (n,))
+        self.n, self.k = n, k
+        h = hs.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("primal_feasibility_tolerance", max(tol.feasibility, 1e-10))
+        h.setOptionValue("dual_feasibility_tolerance", max(tol.feasibility, 1e-10))
+        h.setOptionValue("threads", 1)
+        lp = hs.HighsLp()
+        lp.num_col_ = n
+        lp.num_row_ = k
+        lp.col_cost_ = c
+        lp.col_lower_ = np.ascontiguousarray(lb)
+        lp.col_upper_ = np.ascontiguousarray(ub)
+        lp.row_lower_ = row_lo
+        lp.row_upper_ = row_hi
+        lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = Acsc.indptr.astype(np.int32)
+        lp.a_matrix_.index_ = Acsc.indices.astype(np.int32)
+        lp.a_matrix_.value_ = Acsc.data
+        lp.a_matrix_.num_row_ = k
+        lp.a_matrix_.num_col_ = n
+        if maximize:
+            lp.sense_ = hs.ObjSense.kMaximize
+        h.passModel(lp)
+        self._h = h
+        self._cols = np.arange(n, dtype=np.int32)
+        self._rows = np.arange(k, dtype=np.int32)
+
+    def set_objective(self, c: Any) -> None:
+        """Replace the objective vector (shape (n,))."""
+        self._h.changeColsCost(self.n, self._cols, np.asarray(c, dtype=float))
+
+    def set_row_bounds(self, lo: Any, hi: Any) -> None:
+        """Replace the row bounds (shape (k,) each)."""
+        self._h.changeRowsBounds(self.k, self._rows, np.asarray(lo, float), np.asarray(hi, float))
+
+    def set_col_bounds(self, lb: Any, ub: Any) -> None:
+        """Replace the variable bounds (shape (n,) each)."""
+        self._h.changeColsBounds(self.n, self._cols, np.asarray(lb, float), np.asarray(ub, float))
+
+    def solve(self) -> SolveResult:
+        """Solve and return a :class:`SolveResult`."""
+        h = self._h
+        t0 = time.perf_counter()
+        h.run()
+        native = h.modelStatusToString(h.getModelStatus())
+        key = str(h.getModelStatus()).split(".")[-1]
+        status = _HIGHS_STATUS.get(key, "error")
+        if status == "unbounded_or_infeasible":
+            # presolve could not tell which: solve again without presolve to decide
+            h.setOptionValue("presolve", "off")
+            h.clearSolver()
+            h.run()
+            h.setOptionValue("presolve", "choose")
+            key = str(h.getModelStatus()).split(".")[-1]
+            native = h.modelStatusToString(h.getModelStatus())
+            status = _HIGHS_STATUS.get(key, "error")
+            if status == "unbounded_or_infeasible":
+                status = "error"
+        dt = time.perf_counter() - t0
+        info = h.getInfo()
+        it = int(getattr(info, "simplex_iteration_count", -1))
+        if status == "optimal":
+            sol = h.getSolution()
+            x = np.array(sol.col_value, dtype=float)
+            dual = np.array(sol.row_dual, dtype=float) if self.k else np.zeros(0)
+            obj = float(info.objective_function_value) if self.n else 0.0
+            return SolveResult("optimal", obj, x, dual, "highs", native, it, dt)
+        return SolveResult(status, float("nan"), None, None, "highs", native, it, dt)
+
+
+def solve_lp(
+    c: Any,
+    A: Any = None,
+    row_lo: Any = None,
+    row_hi: Any = None,
+    lb: Any = None,
+    ub: Any = None,
+    *,
+    maximize: bool = False,
+    tol: Tolerances = DEFAULT,
+) -> SolveResult:
+    """Solve one LP with HiGHS (see :class:`LPModel` for the form).
+
+    Examples
+    --------
+    >>> r = solve_lp([-1.0], lb=[0.0], ub=[2.0])
+    >>> r.status, r.x.tolist()
+    ('optimal', [2.0])
+    """
+    return LPModel(c, A, row_lo, row_hi, lb, ub, maximize=maximize, tol=tol).solve()
+
+
+# ----------------------------------------------------------------------------------------------
+# QPs: Clarabel (interior point) and DAQP (dense active set)
+# ----------------------------------------------------------------------------------------------
+
+_CLARABEL_STATUS = {
+    "Solved": "optimal",
+    "AlmostSolved": "optimal",
+    "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible",
+    "DualInfeasible": "unbounded",
+    "AlmostDualInfeasible": "unbounded",
+    "MaxIterations": "limit",
+    "MaxTime": "limit",
+    "NumericalError": "error",
+    "InsufficientProgress": "error",
+    "CallbackTerminated": "error",
+    "Unsolved": "error",
+}
+
+_DAQP_STATUS = {
+    1: "optimal",  # solved
+    2: "optimal",  # soft constraints violated (not used here)
+    -1: "infeasible",
+    -2: "error",  # cycling
+    -3: "unbounded",
+    -4: "limit",  # iteration limit
+    -5: "error",  # nonconvex
+    -6: "error",  # initial working set overdetermined
+    -7: "limit",  # time limit
+}
+
+
+class QPModel:
+    """A convex QP built once; each solve may change ``q``, ``lo`` and ``hi``.
+
+    ``minimize 0.5 x'Px + q'x  s.t.  lo <= A x <= hi``. Which rows are
+    equalities (``lo == hi``) and which bounds are infinite is fixed at
+    construction; updates must keep that pattern (checked).
+
+    Parameters
+    ----------
+    P : array_like or sparse, shape (n, n)
+        Symmetric positive semidefinite (positive definite for ``daqp``).
+    q : array_like, shape (n,)
+    A : array_like or sparse, shape (k, n)
+    lo, hi : array_like, shape (k,)
+    backend : {"clarabel", "daqp"}
+        Clarabel (sparse interior point; robust) or DAQP (dense active set;
+        fastest for small, dense MPC QPs, warm-started from the last active set).
+    tol : Tolerances
+
+    Examples
+    --------
+    >>> m = QPModel(np.eye(2), [-1.0, -1.0], [[1.0, 1.0]], [-np.inf], [1.0])
+    >>> r = m.solve()
+    >>> r.status, np.round(r.x, 6).tolist()
+    ('optimal', [0.5, 0.5])
+    >>> r = m.solve(q=[1.0, 1.0])
+    >>> np.round(r.x, 6).tolist()
+    [-1.0, -1.0]
+    """
+
+    def __init__(
+        self,
+        P: Any,
+        q: Any,
+        A: Any,
+        lo: Any,
+        hi: Any,
+        *,
+        backend: str = "clarabel",
+        tol: Tolerances = DEFAULT,
+    ) -> None:
+        if backend not in QP_BACKENDS:
+            raise ValidationError(f"backend must be one of {QP_BACKENDS}, got {backend!r}")
+        self.backend = backend
+        q = np.asarray(q, float).ravel()
+        n = q.shape[0]
+        Ps = sp.csc_matrix(P, dtype=float)
+        As = sp.csc_matrix(A, dtype=float)
+        lo = np.asarray(lo, float).ravel()
+        hi = np.asarray(hi, float).ravel()
+        if Ps.shape != (n, n) or As.shape[1] != n or lo.shape != (As.shape[0],) or hi.shape != lo.shape:
+            raise ValidationError(
+                f"QPModel: inconsistent shapes P{Ps.shape}, q({n},), A{As.shape}, lo{lo.shape}, hi{hi.shape}"
+            )
+        self.n, self.k = n, As.shape[0]
+        self._eq = lo == hi
+        self._has_hi = np.isfinite(hi) & ~self._eq
+        self._has_lo = np.isfinite(lo) & ~self._eq
+        self._tol = tol
+        if backend == "clarabel":
+            self._setup_clarabel(Ps, q, As, lo, hi)
+        else:
+            self._setup_daqp(Ps, q, As, lo, hi)
+
+    # -- Clarabel: A_c x + s = b, s in (zero cone) x (nonneg cone)
+    def _clarabel_b(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.concatenate([hi[self._eq], hi[self._has_hi], -lo[self._has_lo]])
+
+    def _setup_clarabel(self, Ps, q, As, lo, hi) -> None:
+        import clarabel  # the only import of clarabel in the project
+
+        Acl = sp.vstack([As[self._eq], As[self._has_hi], -As[self._has_lo]], format="csc")
+        b = self._clarabel_b(lo, hi)
+        cones = []
+        neq = int(self._eq.sum())
+        nin = int(self._has_hi.sum() + self._has_lo.sum())
+        if neq:
+            cones.append(clarabel.ZeroConeT(neq))
+        if nin:
+            cones.append(clarabel.NonnegativeConeT(nin))
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.presolve_enable = False  # keep the data layout fixed so that update() is allowed
+        s.tol_feas = max(self._tol.feasibility, 1e-10)
+        s.tol_gap_abs = max(self._tol.feasibility, 1e-10)
+        s.tol_gap_rel = max(self._tol.feasibility, 1e-10)
+        self._cl = clarabel.DefaultSolver(sp.triu(Ps, format="csc"), q, Acl, b, cones, s)
+
+    def _setup_daqp(self, Ps, q, As, lo, hi) -> None:
+        import daqp  # the only import of daqp in the project
+
+        H = np.ascontiguousarray(Ps.toarray())
+        self._dA = np.ascontiguousarray(As.toarray())
+        sense = np.where(self._eq, 5, 0).astype(np.int32)
+        self._dq = daqp.Model()
+        self._dsense = sense
+        up = np.where(np.isfinite(hi), hi, 1e30)
+        low = np.where(np.isfinite(lo), lo, -1e30)
+        self._dq.setup(H, q.copy(), self._dA, up, low, sense)
+        self._dq.settings = {"primal_tol": max(self._tol.feasibility, 1e-10), "iter_limit": 10000}
+
+    def _check_pattern(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        if lo.shape != (self.k,) or hi.shape != (self.k,):
+            raise ValidationError(f"QPModel.solve: lo and hi must have shape ({self.k},)")
+        if not (np.array_equal(lo == hi, self._eq) and np.array_equal(np.isfinite(hi) & ~self._eq, self._has_hi)
+                and np.array_equal(np.isfinite(lo) & ~self._eq, self._has_lo)):
+            raise ValidationError("QPModel.solve: the equality / infinite-bound pattern of lo, hi changed")
+
+    def solve(self, q: Any = None, lo: Any = None, hi: Any = None) -> SolveResult:
+        """Solve, after replacing the vectors given (shapes (n,), (k,), (k,))."""
+        if lo is not None or hi is not None:
+            if lo is None or hi is None:
+                raise ValidationError("QPModel.solve: give lo and hi together")
+            lo = np.asarray(lo, float)
+            hi = np.asarray(hi, float)
+            self._check_pattern(lo, hi)
+        if q is not None:
+            q = np.asarray(q, float)
+        if self.backend == "clarabel":
+            return self._solve_clarabel(q, lo, hi)
+        return self._solve_daqp(q, lo, hi)
+
+    def _solve_clarabel(self, q, lo, hi) -> SolveResult:
+        upd = {}
+        if q is not None:
+            upd["q"] = q
+        if lo is not None:
+            upd["b"] = self._clarabel_b(lo, hi)
+        t0 = time.perf_counter()
+        if upd:
+            self._cl.update(**upd)
+        sol = self._cl.solve()
+        dt = time.perf_counter() - t0
+        native = str(sol.status).split(".")[-1]
+        status = _CLARABEL_STATUS.get(native, "error")
+        if status == "optimal":
+            x = np.array(sol.x, dtype=float)
+            return SolveResult("optimal", float(sol.obj_val), x, np.array(sol.z, float), "clarabel", native,
+                               int(sol.iterations), dt)
+        return SolveResult(status, float("nan"), None, None, "clarabel", native, int(sol.iterations), dt)
+
+    def _solve_daqp(self, q, lo, hi) -> SolveResult:
+        upd = {}
+        if q is not None:
+            upd["f"] = q
+        if lo is not None:
+            upd["bupper"] = np.where(np.isfinite(hi), hi, 1e30)
+            upd["blower"] = np.where(np.isfinite(lo), lo, -1e30)
+        t0 = time.perf_counter()
+        if upd:
+            self._dq.update(**upd)
+        x, fval, flag, info = self._dq.solve()
+        dt = time.perf_counter() - t0
+        status = _DAQP_STATUS.get(int(flag), "error")
+        it = int(info.get("iterations", -1)) if isinstance(info, dict) else -1
+        if status == "optimal":
+            lam = info.get("lam") if isinstance(info, dict) else None
+            return SolveResult("optimal", float(fval), np.array(x, dtype=float),
+                               None if lam is None else np.array(lam, float), "daqp", f"exitflag {flag}", it, dt)
+        return SolveResult(status, float("nan"), None, None, "daqp", f"exitflag {flag}", it, dt)

@@ -1,0 +1,1 @@
+"""zonoset_mpc: tube MPC for linear systems on top of zonoset."""

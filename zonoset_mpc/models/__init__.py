@@ -1,0 +1,1 @@
+"""Worked systems: the hexacopter and the quadrotor studies."""
