@@ -28,7 +28,7 @@ def compact(Z: Zonotope, *, tol: Tolerances = DEFAULT) -> Zonotope:
 
     >>> from zonoset import Zonotope
     >>> compact(Zonotope([0.0, 0.0], [[1.0, -2.0, 0.0], [1.0, -2.0, 0.0]])).generators.tolist()
-    [[3.0, 3.0]]
+    [[3.0], [3.0]]
     """
     G = Z.generators
     if G.shape[1] == 0:
