@@ -41,7 +41,18 @@ from .ops.reduce import (
 )
 from .ops.sample import sample
 from .ops.support import interval_hull, support, support_points
+from .ops.pontryagin import pontryagin_difference
 from .plotting import plot
+from .invariant import (
+    MRPIResult,
+    RPICertificate,
+    TightenedSets,
+    is_rpi,
+    maximal_invariant,
+    mrpi_outer,
+    reachable_sets,
+    tighten,
+)
 from .sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
 from .tolerances import DEFAULT as DEFAULT_TOLERANCES
 from .tolerances import Tolerances
@@ -57,5 +68,7 @@ __all__ = [
     "contains", "contains_points", "contains_set", "is_empty", "zonotope_to_hpolytope", "hpolytope_to_cz",
     "vertices", "zonotope_volume", "remove_redundant_facets", "chebyshev_center", "compact", "reduce_order",
     "reduce_cz", "reduce_constraints", "remove_redundancy", "Girard", "Combastel", "PCA", "Scott", "sample",
+    "pontryagin_difference", "mrpi_outer", "is_rpi", "reachable_sets", "maximal_invariant", "tighten",
+    "MRPIResult", "RPICertificate", "TightenedSets",
     "to_dict", "from_dict", "to_json", "from_json", "plot", "__version__",
 ]

@@ -1,0 +1,472 @@
+"""Invariant and reachable sets: ε-mRPI (Raković et al. 2005), RPI check, MPI (Gilbert and Tan 1991).
+
+Conventions: autonomous error dynamics ``x+ = A x + w``, ``w ∈ W``; a set S is
+robust positively invariant (RPI) when ``A S ⊕ W ⊆ S``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import comb
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_int, as_matrix, as_scalar
+from .errors import DimensionError, InfeasibleError, NotConvergedError, SolverError, ValidationError
+from .ops.predicates import EXACT_HREP_MAX_SUBSETS
+from .ops.reduce import reduce_order
+from .sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
+from .solvers import LPModel
+from .tolerances import DEFAULT, Tolerances
+
+__all__ = [
+    "MRPIResult", "RPICertificate", "mrpi_outer", "is_rpi", "reachable_sets", "maximal_invariant",
+    "tighten", "TightenedSets", "DEFAULT_S_MAX",
+]
+
+#: Iteration bound of :func:`mrpi_outer` when none is given.
+DEFAULT_S_MAX = 2000
+#: Relative margin by which the spectral radius must stay below 1.
+_SCHUR_MARGIN = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class RPICertificate:
+    """How ``A S ⊕ W ⊆ S`` was checked.
+
+    Attributes
+    ----------
+    rpi_verified : bool
+    method : str
+        ``"hrep-exact"`` (support of ``A S ⊕ W`` on S's exact facets),
+        ``"lp-sufficient"`` (LP containment certificate), or
+        ``"rkkm05-theorem"`` (Theorem 1 of Raković et al. 2005 from the
+        verified inclusion ``A^s W ⊆ α W``).
+    max_violation : float
+        Largest ``h_{AS⊕W}(f) - h_S(f)`` over S's facets (exact method), else 0/nan.
+    """
+
+    rpi_verified: bool
+    method: str
+    max_violation: float
+
+
+@dataclass(frozen=True, eq=False)
+class MRPIResult:
+    """Result of :func:`mrpi_outer`.
+
+    Attributes
+    ----------
+    set : Zonotope or ConstrainedZonotope
+        ``F(α, s) = (1 - α)^-1 ⊕_{i<s} A^i W`` (reduced and re-certified when ``max_order`` is given).
+    s, alpha : int, float
+    epsilon : float
+        Requested accuracy.
+    achieved_epsilon : float
+        ``α M(s) / (1 - α)``: the set lies within ``F_∞ ⊕ achieved_epsilon B_∞``
+        (before any order reduction).
+    M_s : float
+    certificate : RPICertificate
+    enlargement : float
+        Scale factor applied after order reduction to restore invariance (1 when none).
+    """
+
+    set: ConvexSet
+    s: int
+    alpha: float
+    epsilon: float
+    achieved_epsilon: float
+    M_s: float
+    certificate: RPICertificate
+    enlargement: float = 1.0
+
+
+def _check_system(A: Any, W: ConvexSet) -> np.ndarray:
+    if not isinstance(W, (Zonotope, ConstrainedZonotope, HPolytope)):
+        raise ValidationError(f"W must be a zonoset set, got {type(W).__name__}")
+    A = as_matrix(A, "A")
+    if A.shape[0] != A.shape[1]:
+        raise ValidationError(f"A must be square, got shape {A.shape}")
+    if A.shape[0] != W.dim:
+        raise DimensionError(f"A is {A.shape[0]}x{A.shape[1]} but W has dimension {W.dim}")
+    return A
+
+
+def _spectral_radius(A: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+def _w_hrep(W: ConvexSet, tol: Tolerances) -> HPolytope | None:
+    """Exact H-rep of W when tractable (for α_o); None otherwise."""
+    if isinstance(W, HPolytope):
+        return W
+    if isinstance(W, Zonotope):
+        m = W.compact(tol=tol).n_gens
+        if W.dim == 1 or comb(m, W.dim - 1) <= EXACT_HREP_MAX_SUBSETS:
+            return W.to_hpolytope(tol=tol)
+    return None
+
+
+def mrpi_outer(
+    A: Any,
+    W: ConvexSet,
+    epsilon: float = 1e-3,
+    max_order: float | None = None,
+    *,
+    s_max: int = DEFAULT_S_MAX,
+    tol: Tolerances = DEFAULT,
+) -> MRPIResult:
+    """ε-outer approximation of the minimal RPI set of ``x+ = A x + w, w ∈ W``.
+
+    Raković, Kerrigan, Kouramas and Mayne, "Invariant approximations of the
+    minimal robust positively invariant set", IEEE TAC 50(3), 2005,
+    Algorithm 1: the smallest ``s >= 1`` with ``α_o(s) <= ε / (ε + M(s))``,
+    where ``α_o(s) = min {α : A^s W ⊆ α W}`` and
+    ``M(s) = max_j max(Σ_{i<s} h_W((A^i)' e_j), Σ_{i<s} h_W(-(A^i)' e_j))``;
+    then ``F(α, s) = (1 - α)^-1 ⊕_{i<s} A^i W`` with ``α = α_o(s)``.
+
+    **Outer approximation with a guarantee**: ``F_∞ ⊆ F(α, s) ⊆ F_∞ ⊕ ε B_∞``
+    and ``F(α, s)`` is RPI. Closed form (no solver) for a zonotope W whose
+    H-rep is tractable; LP bounds otherwise (which only enlarge α, keeping the
+    guarantee).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Schur stable (spectral radius < 1).
+    W : Zonotope (a box is a Zonotope), CZ or bounded HPolytope
+        Must contain the origin in its interior.
+    epsilon : float > 0
+    max_order : float, optional
+        When given, the set is reduced to order ``max_order`` (Girard, outer)
+        and then re-certified RPI, enlarged by a computed factor if needed.
+    s_max : int
+        Bound on s; reaching it raises NotConvergedError reporting s and α.
+
+    Returns
+    -------
+    MRPIResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from zonoset import Zonotope
+    >>> r = mrpi_outer(np.array([[0.5]]), Zonotope.from_box([-1.0], [1.0]), epsilon=1e-3)
+    >>> r.s, r.alpha
+    (11, 0.00048828125)
+    >>> [float(v) for v in r.set.interval_hull()[1]]
+    [2.0]
+    """
+    A = _check_system(A, W)
+    eps = as_scalar(epsilon, "epsilon", positive=True)
+    s_max = as_int(s_max, "s_max", minimum=1)
+    rho = _spectral_radius(A)
+    if rho >= 1.0 - _SCHUR_MARGIN:
+        raise ValidationError(f"A must be Schur stable: spectral radius {rho:.6g} >= 1")
+    Wh = _w_hrep(W, tol)
+    if Wh is not None and not np.all(Wh.h > tol.containment):
+        raise ValidationError("W must contain the origin in its interior (RKKM05 Algorithm 1 needs it); "
+                              "for a flat W, add a small box: W + Zonotope.from_box(-d, d)")
+    s, alpha, M_s = _rkkm_iteration(A, W, Wh, eps, s_max, tol)
+    S = _f_alpha_s(A, W, s, alpha)
+    cert = RPICertificate(True, "rkkm05-theorem", 0.0)
+    enlarge = 1.0
+    if max_order is not None:
+        S, cert, enlarge = _reduce_certified(A, W, S, float(max_order), tol)
+    else:
+        exact = _exact_rpi_check(A, W, S, tol)
+        if exact is not None:
+            cert = exact
+    return MRPIResult(S, s, alpha, eps, alpha * M_s / (1 - alpha), M_s, cert, enlarge)
+
+
+def _rkkm_iteration(A, W, Wh, eps, s_max, tol) -> tuple[int, float, float]:
+    n = A.shape[0]
+    E = np.hstack([np.eye(n), -np.eye(n)])
+    Ai = np.eye(n)
+    Msum = np.zeros(2 * n)
+    alpha = np.inf
+    for s in range(1, s_max + 1):
+        Msum += np.atleast_1d(W.support(Ai.T @ E, tol=tol))  # adds A^{s-1}
+        Ai = A @ Ai  # A^s
+        M_s = float(Msum.max())
+        thresh = eps / (eps + M_s)
+        if Wh is not None:
+            hv = np.atleast_1d(W.support(Ai.T @ Wh.H.T, tol=tol))
+            alpha = float(np.max(hv / Wh.h))
+        else:
+            alpha = _alpha_lp(Ai, W, thresh, tol)
+        if alpha <= thresh:
+            return s, alpha, M_s
+    raise NotConvergedError(
+        f"mrpi_outer did not converge within s_max={s_max}: reached s={s_max}, α={alpha:.3g} "
+        f"(needs <= {thresh:.3g}); the spectral radius of A is {_spectral_radius(A):.6g}"
+    )
+
+
+def _alpha_lp(As: np.ndarray, W: ConvexSet, thresh: float, tol: Tolerances) -> float:
+    """Upper bound of α_o = min {α : A^s W ⊆ α W} for W without tractable H-rep (inf when above thresh)."""
+    n = W.dim
+    D = np.hstack([np.eye(n), -np.eye(n)])
+    lower = float(np.max(np.atleast_1d(W.support(As.T @ D, tol=tol)) / np.atleast_1d(W.support(D, tol=tol))))
+    if lower > thresh:
+        return lower
+    from .ops.predicates import contains_set
+
+    for a in (thresh, ):
+        if contains_set(a * W, As @ W, tol=tol, method="lp"):
+            return a
+    return np.inf
+
+
+def _f_alpha_s(A: np.ndarray, W: ConvexSet, s: int, alpha: float) -> ConvexSet:
+    powers = [np.eye(A.shape[0])]
+    for _ in range(s - 1):
+        powers.append(A @ powers[-1])
+    if isinstance(W, Zonotope):
+        G = np.hstack([P @ W.generators for P in powers])
+        c = sum(P @ W.center for P in powers)
+        return Zonotope(c / (1 - alpha), G / (1 - alpha))
+    S = powers[0] @ W
+    for P in powers[1:]:
+        S = S + P @ W
+    return (1.0 / (1 - alpha)) * S
+
+
+def _exact_rpi_check(A, W, S, tol) -> RPICertificate | None:
+    if not isinstance(S, Zonotope):
+        return None
+    m = S.compact(tol=tol).n_gens
+    if S.dim > 1 and comb(m, S.dim - 1) > EXACT_HREP_MAX_SUBSETS:
+        return None
+    P = S.to_hpolytope(tol=tol)
+    lhs = np.atleast_1d(S.support(A.T @ P.H.T, tol=tol)) + np.atleast_1d(W.support(P.H.T, tol=tol))
+    viol = float(np.max(lhs - P.h))
+    return RPICertificate(bool(viol <= tol.slack(max(1.0, float(np.abs(P.h).max())))), "hrep-exact", viol)
+
+
+def is_rpi(A: Any, W: ConvexSet, S: ConvexSet, *, tol: Tolerances = DEFAULT) -> RPICertificate:
+    """Check ``A S ⊕ W ⊆ S``.
+
+    Exact when S has a tractable H-rep (an HPolytope, or a Zonotope whose
+    facet enumeration is small): ``h_S(A' f) + h_W(f) <= g`` for every facet
+    ``f' x <= g`` of S. Otherwise the LP containment certificate (True is a
+    proof, False may be a false negative). The returned certificate says which.
+
+    >>> import numpy as np
+    >>> from zonoset import Zonotope
+    >>> is_rpi(np.array([[0.5]]), Zonotope.from_box([-1], [1]), Zonotope.from_box([-2], [2])).rpi_verified
+    True
+    """
+    A = _check_system(A, W)
+    if S.dim != W.dim:
+        raise DimensionError(f"S has dimension {S.dim} but W has dimension {W.dim}")
+    if isinstance(S, HPolytope):
+        lhs = np.atleast_1d(S.support(A.T @ S.H.T, tol=tol)) + np.atleast_1d(W.support(S.H.T, tol=tol))
+        viol = float(np.max(lhs - S.h))
+        return RPICertificate(bool(viol <= tol.slack(max(1.0, float(np.abs(S.h).max())))), "hrep-exact", viol)
+    exact = _exact_rpi_check(A, W, S, tol)
+    if exact is not None:
+        return exact
+    from .ops.predicates import contains_set
+
+    ok = contains_set(S, A @ S + W, tol=tol, method="lp")
+    return RPICertificate(bool(ok), "lp-sufficient", float("nan"))
+
+
+def _reduce_certified(A, W, S, order, tol) -> tuple[ConvexSet, RPICertificate, float]:
+    """Reduce S (outer), then verify RPI; if it fails, enlarge by λ = μ / (1 - ρ).
+
+    With ρ >= min {ρ : A S_r ⊆ ρ S_r} < 1 and μ >= min {μ : W ⊆ μ S_r}, the set
+    λ S_r with λ = max(1, μ / (1 - ρ)) is RPI: A λS_r ⊕ W ⊆ λρ S_r ⊕ μ S_r ⊆ λ S_r.
+    """
+    if not isinstance(S, Zonotope):
+        R = S.reduce(order)
+        cert = is_rpi(A, W, R, tol=tol)
+        return R, cert, 1.0
+    R = reduce_order(S, order, "girard")
+    cert = is_rpi(A, W, R, tol=tol)
+    if cert.rpi_verified:
+        return R, cert, 1.0
+    P = R.to_hpolytope(tol=tol)
+    rho = float(np.max(np.atleast_1d(R.support(A.T @ P.H.T, tol=tol)) / P.h))
+    mu = float(np.max(np.atleast_1d(W.support(P.H.T, tol=tol)) / P.h))
+    if rho >= 1.0:
+        raise NotConvergedError(
+            f"mrpi_outer: the order-{order} reduced set is not contractive (ρ = {rho:.4g} >= 1); "
+            "raise max_order"
+        )
+    lam = max(1.0, mu / (1.0 - rho)) * (1.0 + tol.containment)
+    R2 = Zonotope(R.center * lam, R.generators * lam)
+    cert = is_rpi(A, W, R2, tol=tol)
+    return R2, cert, lam
+
+
+def reachable_sets(
+    A: Any,
+    X0: ConvexSet,
+    steps: int,
+    W: ConvexSet | None = None,
+    B: Any = None,
+    U: ConvexSet | None = None,
+    order: float | None = None,
+) -> list[ConvexSet]:
+    """Forward reachable sets ``R_k = A^k X0 ⊕ Σ_{i<k} A^i (B U ⊕ W)``, k = 0..steps.
+
+    Computed recursively ``R_{k+1} = A R_k ⊕ B U ⊕ W``: **exact** without
+    ``order`` (generator counts grow linearly); with ``order`` every R_k is
+    reduced by Girard's method, an **outer** approximation. No solver.
+
+    >>> import numpy as np
+    >>> from zonoset import Zonotope
+    >>> R = reachable_sets(np.array([[0.5]]), Zonotope.point([1.0]), 2, W=Zonotope.from_box([-1], [1]))
+    >>> [tuple(map(float, np.concatenate(r.interval_hull()))) for r in R]
+    [(1.0, 1.0), (-0.5, 1.5), (-1.25, 1.75)]
+    """
+    A = as_matrix(A, "A")
+    if A.shape != (X0.dim, X0.dim):
+        raise DimensionError(f"A must be {X0.dim}x{X0.dim} (the dimension of X0), got shape {A.shape}")
+    steps = as_int(steps, "steps", minimum=0)
+    if (B is None) != (U is None):
+        raise ValidationError("give B and U together")
+    inp = None
+    if B is not None:
+        B = as_matrix(B, "B", rows=X0.dim, rows_what="the dimension of X0")
+        if U.dim != B.shape[1]:
+            raise DimensionError(f"U has dimension {U.dim} but B has {B.shape[1]} columns")
+        inp = B @ U
+    if W is not None:
+        if W.dim != X0.dim:
+            raise DimensionError(f"W has dimension {W.dim} but X0 has dimension {X0.dim}")
+        inp = W if inp is None else inp + W
+    out = [X0]
+    R = X0
+    for _ in range(steps):
+        R = A @ R
+        if inp is not None:
+            R = R + inp
+        if order is not None:
+            R = R.reduce(order)
+        out.append(R)
+    return out
+
+
+def maximal_invariant(
+    A: Any,
+    X: HPolytope,
+    W: ConvexSet | None = None,
+    *,
+    max_iter: int = 200,
+    tol: Tolerances = DEFAULT,
+) -> HPolytope:
+    """Maximal (robust) positively invariant set of ``x+ = A x (+ w)`` inside X.
+
+    Gilbert and Tan, "Linear systems with state and control constraints: the
+    theory and application of maximal output admissible sets", IEEE TAC 36(9),
+    1991 (robust form: Kolmanovsky and Gilbert 1998):
+    ``O = {x : H A^k x <= h - Σ_{i<k} h_W((H A^i)') for all k >= 0}``,
+    built until the rows of step k+1 are redundant (one LP per new row),
+    then redundant facets are removed. **Exact** (finitely determined).
+
+    Raises NotConvergedError after ``max_iter`` steps and InfeasibleError when
+    the set is empty.
+    """
+    A = as_matrix(A, "A")
+    if not isinstance(X, HPolytope):
+        raise ValidationError(f"X must be an HPolytope, got {type(X).__name__}")
+    if A.shape != (X.dim, X.dim):
+        raise DimensionError(f"A must be {X.dim}x{X.dim} (the dimension of X), got shape {A.shape}")
+    max_iter = as_int(max_iter, "max_iter", minimum=1)
+    H0, h0 = X.H, X.h.copy()
+    Hs, hs = [H0], [h0]
+    Hk, shrink = H0.copy(), np.zeros_like(h0)
+    for k in range(1, max_iter + 1):
+        if W is not None:
+            shrink = shrink + np.atleast_1d(W.support(Hk.T, tol=tol))
+        Hk = Hk @ A
+        rhs = h0 - shrink
+        Hcur, hcur = np.vstack(Hs), np.concatenate(hs)
+        model = LPModel(np.zeros(X.dim), Hcur, np.full(len(hcur), -np.inf), hcur, maximize=True, tol=tol)
+        redundant = True
+        for i in range(Hk.shape[0]):
+            model.set_objective(Hk[i])
+            r = model.solve()
+            if r.status == "infeasible":
+                raise InfeasibleError("maximal_invariant: the invariant set is empty")
+            if r.status == "unbounded" or (r.status == "optimal" and r.objective > rhs[i] + tol.slack(
+                    max(1.0, abs(rhs[i])))):
+                redundant = False
+                break
+            if r.status not in ("optimal", "unbounded"):
+                raise SolverError(f"maximal_invariant: HiGHS returned '{r.status}'")
+        if redundant:
+            O = HPolytope(Hcur, hcur, dim=X.dim)
+            if O.is_empty(tol=tol):
+                raise InfeasibleError("maximal_invariant: the invariant set is empty")
+            return O.remove_redundancy(tol=tol)
+        Hs.append(Hk.copy())
+        hs.append(rhs)
+    raise NotConvergedError(f"maximal_invariant did not converge in max_iter={max_iter} steps")
+
+
+@dataclass(frozen=True, eq=False)
+class TightenedSets:
+    """``X ⊖ Γ`` and ``U ⊖ (-K) Γ`` in H-rep (exact) and G-rep (exact CZ of the H-rep; None if unbounded)."""
+
+    state_hrep: HPolytope
+    input_hrep: HPolytope
+    state_grep: ConstrainedZonotope | None
+    input_grep: ConstrainedZonotope | None
+
+
+def _as_hrep(S: ConvexSet, name: str, tol: Tolerances) -> HPolytope:
+    if isinstance(S, HPolytope):
+        return S
+    if isinstance(S, Zonotope):
+        return S.to_hpolytope(tol=tol)
+    raise ValidationError(f"{name} must be an HPolytope or a Zonotope (box), got {type(S).__name__}")
+
+
+def _depth(P: HPolytope, tol: Tolerances) -> float:
+    """Signed Chebyshev radius: max t with H x + t ||H_i|| <= h (negative when P is empty)."""
+    nrm = np.linalg.norm(P.H, axis=1)
+    c = np.zeros(P.dim + 1)
+    c[-1] = 1.0
+    r = LPModel(c, np.column_stack([P.H, nrm]), np.full(P.n_facets, -np.inf), P.h, maximize=True, tol=tol).solve()
+    if r.status == "unbounded":
+        return np.inf
+    return float(r.require_optimal(f"depth of {P!r}").x[-1])
+
+
+def tighten(X: ConvexSet, U: ConvexSet, Gamma: ConvexSet, K: Any, *, tol: Tolerances = DEFAULT) -> TightenedSets:
+    """Tightened constraint sets of tube MPC: ``X ⊖ Γ`` and ``U ⊖ (-K) Γ`` (exact).
+
+    The sign convention is the one of :func:`zonoset_mpc.dlqr`: the ancillary
+    law is ``u = v - K (x - ξ)``, so the input correction lies in ``(-K) Γ``.
+    Both results are HPolytopes (exact, :func:`zonoset.pontryagin_difference`)
+    and, when bounded, also exact CZs (G-rep).
+
+    Raises InfeasibleError naming the set when a tightened set is empty, with
+    the depth by which it is empty (the negative Chebyshev radius).
+    """
+    K = np.atleast_2d(as_matrix(np.atleast_2d(np.asarray(K, dtype=float)), "K", copy=False))
+    if K.shape != (U.dim, X.dim):
+        raise DimensionError(f"K must have shape ({U.dim}, {X.dim}) (input dim, state dim), got {K.shape}")
+    if Gamma.dim != X.dim:
+        raise DimensionError(f"Gamma has dimension {Gamma.dim} but X has dimension {X.dim}")
+    from .ops.pontryagin import pontryagin_difference
+
+    Xh, Uh = _as_hrep(X, "X", tol), _as_hrep(U, "U", tol)
+    Xt = pontryagin_difference(Xh, Gamma, tol=tol)
+    Ut = pontryagin_difference(Uh, (-K) @ Gamma, tol=tol)
+    for name, P in (("X ⊖ Γ (tightened state constraints)", Xt), ("U ⊖ KΓ (tightened input constraints)", Ut)):
+        d = _depth(P, tol)
+        if d < 0:
+            raise InfeasibleError(f"{name} is empty: the tube does not fit, by a margin of {-d:.4g}")
+    grep = []
+    for P in (Xt, Ut):
+        lo, hi = P.interval_hull(tol=tol)
+        grep.append(ConstrainedZonotope.from_hpolytope(P, tol=tol)
+                    if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None)
+    return TightenedSets(Xt, Ut, grep[0], grep[1])
