@@ -1,1 +1,27 @@
-"""zonoset_mpc: tube MPC for linear systems on top of zonoset."""
+"""zonoset_mpc: tube MPC for linear systems on top of zonoset.
+
+Sign convention: **u = -K x** (:func:`dlqr`); the tube MPC law is
+``u = v* - K (x - ξ*)``.
+"""
+
+from .controller import MPC, ControlResult, LQRController, PIDController, TubeMPC, steady_state_target
+from .simulate import (
+    Trajectory,
+    constraint_violations,
+    rmse,
+    simulate,
+    sinusoid_disturbance,
+    solve_time_stats,
+    step_metrics,
+    tube_exits,
+    uniform_disturbance,
+    vertex_disturbance,
+)
+from .system import LinearSystem, dlqr
+from .tube import TubeDesign, design_tube
+
+__all__ = [
+    "LinearSystem", "dlqr", "TubeDesign", "design_tube", "TubeMPC", "MPC", "LQRController", "PIDController",
+    "ControlResult", "steady_state_target", "simulate", "Trajectory", "uniform_disturbance", "vertex_disturbance",
+    "sinusoid_disturbance", "rmse", "step_metrics", "solve_time_stats", "tube_exits", "constraint_violations",
+]

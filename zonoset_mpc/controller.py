@@ -1,0 +1,360 @@
+"""Controllers with one interface: ``step(x, ref=None) -> ControlResult`` and ``reset()``.
+
+Sign convention: ``u = -K x`` (see :mod:`zonoset_mpc.system`); the tube MPC law is
+``u = v* - K (x - ξ*)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from zonoset import ConstrainedZonotope, HPolytope, SolverError, ValidationError
+from zonoset._validate import as_matrix, as_scalar
+
+from .qp import NominalQP
+from .system import LinearSystem, dlqr
+from .tube import TubeDesign, as_hpolytope
+
+__all__ = ["ControlResult", "TubeMPC", "MPC", "LQRController", "PIDController", "steady_state_target"]
+
+
+@dataclass(frozen=True, eq=False)
+class ControlResult:
+    """Output of one controller step.
+
+    Attributes
+    ----------
+    u : ndarray (nu,)
+        Input to apply.
+    nominal_state, nominal_input : ndarray or None
+        ``ξ_0*`` and ``v_0*`` for MPC controllers.
+    status : str
+        ``"optimal"``, ``"fallback:<solver status>"`` or ``"n/a"`` (no optimisation).
+    solve_time : float
+        Solver time in seconds (0 for LQR / PID).
+    iterations : int
+    step_time : float
+        Wall time of the whole ``step`` call in seconds.
+    plan : tuple (ξ (N+1, nx), v (N, nu)) or None
+    """
+
+    u: np.ndarray
+    nominal_state: np.ndarray | None
+    nominal_input: np.ndarray | None
+    status: str
+    solve_time: float
+    iterations: int
+    step_time: float
+    plan: tuple | None = None
+
+
+def steady_state_target(A: np.ndarray, B: np.ndarray, C: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares steady state ``(x_s, u_s)``: ``x_s = A x_s + B u_s``, ``C x_s = r``."""
+    nx, nu = B.shape
+    M = np.block([[A - np.eye(nx), B], [C, np.zeros((C.shape[0], nu))]])
+    sol, *_ = np.linalg.lstsq(M, np.concatenate([np.zeros(nx), r]), rcond=None)
+    return sol[:nx], sol[nx:]
+
+
+class _RefMixin:
+    """Reference handling shared by the MPC controllers."""
+
+    def _refs(self, ref: Any) -> tuple[np.ndarray, np.ndarray]:
+        N, nx, nu = self._qp.N, self._sys.nx, self._sys.nu
+        A, B = self._sys.A, self._sys.B
+        if ref is None:
+            return np.zeros((N + 1, nx)), np.zeros((N, nu))
+        r = np.asarray(ref, dtype=float)
+        C = self._C
+        ny = C.shape[0]
+        if r.ndim == 1:
+            r = np.tile(r, (N + 1, 1))
+        if r.ndim != 2 or r.shape[0] != N + 1 or r.shape[1] not in (nx, ny):
+            raise ValidationError(
+                f"ref must have shape ({ny},), ({nx},), ({N + 1}, {ny}) or ({N + 1}, {nx}); got {np.shape(ref)}"
+            )
+        if not np.all(np.isfinite(r)):
+            raise ValidationError("ref must be finite")
+        key = r.tobytes()
+        if key == self._ref_key:
+            return self._ref_cache
+        xs = np.empty((N + 1, nx))
+        us = np.empty((N, nu))
+        as_output = self._C_given and r.shape[1] == ny
+        for k in range(N + 1):
+            x_k, u_k = steady_state_target(A, B, C if as_output else np.eye(nx), r[k])
+            xs[k] = x_k if as_output else r[k]
+            if k < N:
+                us[k] = u_k
+        self._ref_key, self._ref_cache = key, (xs, us)
+        return xs, us
+
+
+class TubeMPC(_RefMixin):
+    """Tube MPC (Mayne, Seron and Raković 2005) on a :class:`TubeDesign`.
+
+    Parameters
+    ----------
+    design : TubeDesign
+    rep : {"hrep", "grep"}
+        Nominal constraints as inequalities, or as CZ membership with generator
+        variables per step (the hexacopter paper's G-rep).
+    solver : {"clarabel", "daqp"}
+        Clarabel (interior point; robust default) or DAQP (dense active set;
+        fastest on these small QPs, see docs/mpc.md).
+    initial : {"free", "nominal"}
+        ``x - ξ_0 ∈ Γ`` with ξ_0 optimised, or ξ_0 carried from the previous
+        nominal plan (``ξ_1`` of the last step; ``x`` at the first step).
+    C : ndarray (ny, nx), optional
+        Output selection for output references (steady-state target computed).
+    strict : bool
+        Raise SolverError on a failed QP instead of falling back.
+    input_blocking : int, optional
+        Control horizon Nc: inputs held constant after Nc steps.
+
+    Notes
+    -----
+    The QP is built once; ``step`` changes only vectors. On a failed QP
+    (impossible in theory for w ∈ W) the controller applies the shifted
+    previous plan ``v = v_1``, ``ξ = ξ_1`` with the ancillary feedback, and
+    reports ``status="fallback:<status>"``; with no previous plan it applies
+    ``u = u_s - K (x - x_s)`` clipped into U's interval hull.
+    """
+
+    def __init__(self, design: TubeDesign, rep: str = "hrep", solver: str = "clarabel", initial: str = "free",
+                 *, C: Any = None, strict: bool = False, input_blocking: int | None = None) -> None:
+        if not isinstance(design, TubeDesign):
+            raise ValidationError(f"design must be a TubeDesign, got {type(design).__name__}")
+        if initial not in ("free", "nominal"):
+            raise ValidationError(f"initial must be 'free' or 'nominal', got {initial!r}")
+        d = design
+        self.design, self.rep, self.initial, self.strict = d, rep, initial, strict
+        self._sys = d.system
+        self._C_given = C is not None
+        self._C = np.eye(d.system.nx) if C is None else as_matrix(np.atleast_2d(C), "C", cols=d.system.nx)
+        if rep == "hrep":
+            X, U, Xf = d.X_tight, d.U_tight, d.terminal if d.terminal is not None else d.X_tight
+            gamma = d.gamma_hrep
+            if initial == "free" and gamma is None:
+                raise ValidationError("rep='hrep' with initial='free' needs Γ's H-rep; reduce Γ with max_order")
+        else:
+            X, U = d.X_tight_grep, d.U_tight_grep
+            Xf = d.terminal_grep if d.terminal is not None else X
+            gamma = ConstrainedZonotope.from_zonotope(d.gamma) if not isinstance(d.gamma, ConstrainedZonotope) \
+                else d.gamma
+            if X is None or U is None or Xf is None:
+                raise ValidationError("rep='grep' needs bounded tightened and terminal sets; bound X and U")
+        self._qp = NominalQP(d.system.A, d.system.B, d.Q, d.R, d.P, d.horizon, X, U, Xf, rep=rep,
+                             initial="free" if initial == "free" else "given", gamma=gamma, backend=solver,
+                             input_blocking=input_blocking)
+        self._ulo, self._uhi = d.U.interval_hull()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous plan and the reference cache."""
+        self._plan = None
+        self._ref_key, self._ref_cache = None, None
+
+    def step(self, x: Any, ref: Any = None) -> ControlResult:
+        """One control step: solve the nominal QP and apply ``u = v* - K (x - ξ*)``."""
+        t0 = time.perf_counter()
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self._sys.nx,) or not np.all(np.isfinite(x)):
+            raise ValidationError(f"x must be a finite vector of shape ({self._sys.nx},), got {x.shape}")
+        xs, us = self._refs(ref)
+        xi0 = None
+        if self.initial == "nominal":
+            xi0 = x if self._plan is None else self._plan[0][1]
+        X, V, r = self._qp.solve(x, xs, us, xi0)
+        K = self.design.K
+        if r.ok:
+            self._plan = (X, V)
+            xi, v = X[0], V[0]
+            status = "optimal"
+        else:
+            if self.strict:
+                raise SolverError(f"TubeMPC step: the nominal QP returned '{r.status}' ({r.native_status})")
+            status = f"fallback:{r.status}"
+            if self._plan is not None:
+                Xp, Vp = self._plan
+                Xs = np.vstack([Xp[1:], Xp[-1:]])
+                Vs = np.vstack([Vp[1:], Vp[-1:]])
+                self._plan = (Xs, Vs)
+                xi, v = Xs[0], Vs[0]
+            else:
+                xi, v = xs[0], us[0]
+        u = v - K @ (x - xi)
+        if status != "optimal" and self._plan is None:
+            u = np.clip(u, self._ulo, self._uhi)
+        return ControlResult(u, xi, v, status, r.solve_time, r.iterations, time.perf_counter() - t0,
+                             self._plan)
+
+
+class MPC(_RefMixin):
+    """Plain nominal MPC: ``ξ_0 = x``, constraints X and U untightened, ``u = v_0*``.
+
+    Parameters
+    ----------
+    system : LinearSystem
+    X, U : HPolytope or box Zonotope
+    Q, R : weights; P : terminal weight (default: DARE solution)
+    horizon : int
+    rep, solver, C, strict, input_blocking : as in :class:`TubeMPC`
+    terminal : HPolytope, optional terminal set.
+    """
+
+    def __init__(self, system: LinearSystem, X: Any, U: Any, Q: Any, R: Any, horizon: int, *, P: Any = None,
+                 terminal: HPolytope | None = None, rep: str = "hrep", solver: str = "clarabel", C: Any = None,
+                 strict: bool = False, input_blocking: int | None = None) -> None:
+        self._sys = system
+        Q = np.atleast_2d(np.asarray(Q, float))
+        R = np.atleast_2d(np.asarray(R, float))
+        if P is None:
+            _, P, _ = dlqr(system.A, system.B, Q, R)
+        Xh, Uh = as_hpolytope(X, "X"), as_hpolytope(U, "U")
+        Xf = terminal if terminal is not None else Xh
+        if rep == "grep":
+            Xh, Uh, Xf = (ConstrainedZonotope.from_hpolytope(S) for S in (Xh, Uh, Xf))
+        self._C_given = C is not None
+        self._C = np.eye(system.nx) if C is None else as_matrix(np.atleast_2d(C), "C", cols=system.nx)
+        self.strict = strict
+        self._qp = NominalQP(system.A, system.B, Q, R, P, horizon, Xh, Uh, Xf, rep=rep, initial="state",
+                             backend=solver, input_blocking=input_blocking)
+        self._ulo, self._uhi = as_hpolytope(U, "U").interval_hull()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the reference cache and previous plan."""
+        self._plan = None
+        self._ref_key, self._ref_cache = None, None
+
+    def step(self, x: Any, ref: Any = None) -> ControlResult:
+        """Solve the nominal QP from ``ξ_0 = x`` and apply ``v_0*``."""
+        t0 = time.perf_counter()
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self._sys.nx,) or not np.all(np.isfinite(x)):
+            raise ValidationError(f"x must be a finite vector of shape ({self._sys.nx},), got {x.shape}")
+        xs, us = self._refs(ref)
+        X, V, r = self._qp.solve(x, xs, us)
+        if r.ok:
+            self._plan = (X, V)
+            u, status = V[0], "optimal"
+        else:
+            if self.strict:
+                raise SolverError(f"MPC step: the QP returned '{r.status}' ({r.native_status})")
+            status = f"fallback:{r.status}"
+            if self._plan is not None:
+                Vp = self._plan[1]
+                self._plan = (self._plan[0], np.vstack([Vp[1:], Vp[-1:]]))
+                u = self._plan[1][0]
+            else:
+                u = np.clip(us[0], self._ulo, self._uhi)
+        return ControlResult(u, x if r.ok else None, u, status, r.solve_time, r.iterations,
+                             time.perf_counter() - t0, self._plan)
+
+
+class LQRController:
+    """``u = u_s - K (x - x_s)`` with ``(x_s, u_s)`` the steady-state target of the reference.
+
+    Parameters
+    ----------
+    K : ndarray (nu, nx)
+    system : LinearSystem, optional (needed for non-zero references)
+    C : output selection for output references
+    u_min, u_max : optional saturation
+    """
+
+    def __init__(self, K: Any, system: LinearSystem | None = None, *, C: Any = None, u_min: Any = None,
+                 u_max: Any = None) -> None:
+        self.K = as_matrix(np.atleast_2d(K), "K")
+        self._sys = system
+        self._C = None if C is None else as_matrix(np.atleast_2d(C), "C", cols=self.K.shape[1])
+        self._lo = -np.inf if u_min is None else np.asarray(u_min, float)
+        self._hi = np.inf if u_max is None else np.asarray(u_max, float)
+
+    def reset(self) -> None:
+        """Stateless: nothing to reset."""
+
+    def step(self, x: Any, ref: Any = None) -> ControlResult:
+        """Apply the LQR law."""
+        t0 = time.perf_counter()
+        x = np.asarray(x, float)
+        nx, nu = self.K.shape[1], self.K.shape[0]
+        xs, us = np.zeros(nx), np.zeros(nu)
+        if ref is not None:
+            r = np.asarray(ref, float)
+            if r.ndim == 2:
+                r = r[0]
+            if self._sys is None:
+                if r.shape != (nx,):
+                    raise ValidationError("LQRController needs system= for output references")
+                xs = r
+            else:
+                C = self._C if self._C is not None and r.shape[0] != nx else np.eye(nx)
+                xs, us = steady_state_target(self._sys.A, self._sys.B, C, r)
+                if C.shape[0] == nx:
+                    xs = r
+        u = np.clip(us - self.K @ (x - xs), self._lo, self._hi)
+        return ControlResult(u, None, None, "n/a", 0.0, 0, time.perf_counter() - t0)
+
+
+class PIDController:
+    """Discrete PID per channel on ``e = r - C x`` with anti-windup and output limits.
+
+    ``u = u_ff + kp e + ki ∫e + kd de/dt``; the derivative acts on the
+    measurement (no derivative kick) and is filtered with time constant
+    ``tau_d``; the integrator is frozen while the output saturates in the
+    direction of the error (conditional integration anti-windup).
+
+    Parameters
+    ----------
+    kp, ki, kd : array_like (ny,) or scalars
+    dt : float, sampling time in seconds
+    C : ndarray (ny, nx), output selection (default identity)
+    u_min, u_max : output limits (ny,)
+    M : ndarray (nu, ny), optional mapping from channel outputs to inputs (default identity)
+    """
+
+    def __init__(self, kp: Any, ki: Any, kd: Any, dt: float, *, C: Any = None, u_min: Any = None,
+                 u_max: Any = None, tau_d: float | None = None, M: Any = None) -> None:
+        self.dt = as_scalar(dt, "dt", positive=True)
+        self.kp, self.ki, self.kd = (np.atleast_1d(np.asarray(k, float)) for k in (kp, ki, kd))
+        self.C = None if C is None else as_matrix(np.atleast_2d(C), "C")
+        self.M = None if M is None else as_matrix(np.atleast_2d(M), "M")
+        self.u_min = -np.inf if u_min is None else np.asarray(u_min, float)
+        self.u_max = np.inf if u_max is None else np.asarray(u_max, float)
+        self.tau_d = 2 * self.dt if tau_d is None else as_scalar(tau_d, "tau_d", positive=True)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the integrator and derivative memory."""
+        self._i = 0.0
+        self._y_prev = None
+        self._d = 0.0
+
+    def step(self, x: Any, ref: Any = None) -> ControlResult:
+        """One PID update."""
+        t0 = time.perf_counter()
+        x = np.asarray(x, float)
+        y = x if self.C is None else self.C @ x
+        r = np.zeros_like(y) if ref is None else np.asarray(ref, float)
+        if r.ndim == 2:
+            r = r[0]
+        if r.shape != y.shape:
+            r = r[: y.shape[0]] if r.shape[0] > y.shape[0] else r
+        e = r - y
+        if self._y_prev is None:
+            self._y_prev = y.copy()
+        a = self.dt / (self.tau_d + self.dt)
+        self._d = (1 - a) * self._d + a * (-(y - self._y_prev) / self.dt)
+        self._y_prev = y.copy()
+        u_unsat = self.kp * e + self.ki * self._i + self.kd * self._d
+        u = np.clip(u_unsat, self.u_min, self.u_max)
+        saturating = (u != u_unsat) & (np.sign(e) == np.sign(u_unsat))
+        self._i = self._i + np.where(saturating, 0.0, e * self.dt)
+        out = u if self.M is None else self.M @ u
+        return ControlResult(out, None, None, "n/a", 0.0, 0, time.perf_counter() - t0)

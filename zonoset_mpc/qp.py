@@ -1,0 +1,181 @@
+"""The nominal MPC QP, assembled once (sparse, simultaneous form); each step changes only vectors.
+
+Decision vector ``z = [ξ_0 .. ξ_N, v_0 .. v_{N-1}, extra]`` where ``extra`` holds
+the generator variables of the G-rep. Cost::
+
+    Σ_{k<N} |ξ_k - ξr_k|²_Q + |v_k - vr_k|²_R + |ξ_N - ξr_N|²_P   (+ REG_GENERATOR |extra|²)
+
+Constraints: ``ξ_{k+1} = A ξ_k + B v_k``; the initial condition (``ξ_0 = x``,
+``x - ξ_0 ∈ Γ`` or ``ξ_0 = given``); ``ξ_k ∈ X`` (k < N), ``ξ_N ∈ X_f``,
+``v_k ∈ U``. Each set is written either as inequalities ``H y <= h``
+(``rep="hrep"``) or as CZ membership with generator variables,
+``y = c + G α``, ``A_c α = b``, ``-1 <= α <= 1`` (``rep="grep"``).
+All rows are ``lo <= M z <= hi`` for :class:`zonoset.solvers.QPModel`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from zonoset import ConstrainedZonotope, HPolytope, ValidationError
+from zonoset.solvers import QPModel, SolveResult
+
+__all__ = ["NominalQP", "REG_GENERATOR"]
+
+#: Weight on generator variables: makes the Hessian positive definite for active-set
+#: solvers; it changes the optimal (ξ, v) by at most this order of magnitude.
+REG_GENERATOR = 1e-7
+
+
+class _Rows:
+    """Accumulates sparse row blocks with their bounds."""
+
+    def __init__(self, nz: int) -> None:
+        self.nz = nz
+        self.blocks: list[sp.csr_matrix] = []
+        self.lo: list[np.ndarray] = []
+        self.hi: list[np.ndarray] = []
+        self.count = 0
+
+    def add(self, cols: dict[int, Any], nrows: int, lo: Any, hi: Any) -> slice:
+        M = sp.lil_matrix((nrows, self.nz))
+        for off, blk in cols.items():
+            B = sp.csr_matrix(blk)
+            M[:, off:off + B.shape[1]] = B
+        self.blocks.append(M.tocsr())
+        self.lo.append(np.broadcast_to(np.asarray(lo, float), (nrows,)).copy())
+        self.hi.append(np.broadcast_to(np.asarray(hi, float), (nrows,)).copy())
+        s = slice(self.count, self.count + nrows)
+        self.count += nrows
+        return s
+
+    def build(self) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+        return (sp.vstack(self.blocks, format="csc"), np.concatenate(self.lo), np.concatenate(self.hi))
+
+
+class NominalQP:
+    """Nominal MPC QP built once.
+
+    Parameters
+    ----------
+    A, B : system matrices (nx, nx), (nx, nu)
+    Q, R, P : stage and terminal weights
+    horizon : int
+    X, U, Xf : HPolytope (rep="hrep") or ConstrainedZonotope (rep="grep"); Xf may be None (then X)
+    rep : {"hrep", "grep"}
+    initial : {"state", "free", "given"}
+        ``ξ_0 = x`` (plain MPC), ``x - ξ_0 ∈ Γ`` (Mayne et al. 2005), ``ξ_0`` given each step.
+    gamma : HPolytope (hrep) or ConstrainedZonotope (grep), for ``initial="free"``
+    backend : "clarabel" or "daqp"
+    input_blocking : int, optional
+        Control horizon Nc < N: ``v_k = v_{Nc-1}`` for k >= Nc.
+    """
+
+    def __init__(self, A, B, Q, R, P, horizon, X, U, Xf=None, *, rep="hrep", initial="state", gamma=None,
+                 backend="clarabel", input_blocking=None) -> None:
+        if rep not in ("hrep", "grep"):
+            raise ValidationError(f"rep must be 'hrep' or 'grep', got {rep!r}")
+        if initial not in ("state", "free", "given"):
+            raise ValidationError(f"initial must be 'state', 'free' or 'given', got {initial!r}")
+        A, B = np.asarray(A, float), np.asarray(B, float)
+        nx, nu, N = A.shape[0], B.shape[1], int(horizon)
+        self.nx, self.nu, self.N, self.rep, self.initial = nx, nu, N, rep, initial
+        Xf = X if Xf is None else Xf
+        sets = [X, U, Xf] + ([gamma] if initial == "free" else [])
+        want = HPolytope if rep == "hrep" else ConstrainedZonotope
+        for name, S in zip(("X", "U", "Xf", "gamma"), sets):
+            if not isinstance(S, want):
+                raise ValidationError(f"{name} must be a {want.__name__} for rep={rep!r}, got {type(S).__name__}")
+        # variable layout
+        self.o_x, self.o_v = 0, nx * (N + 1)
+        nz = self.o_v + nu * N
+        extra = []  # (offset, set) of generator blocks
+        if rep == "grep":
+            for k in range(N):
+                extra.append(("x", k, X))
+            extra.append(("x", N, Xf))
+            for k in range(N):
+                extra.append(("u", k, U))
+            if initial == "free":
+                extra.append(("g", 0, gamma))
+        self._gen = []
+        for kind, k, S in extra:
+            self._gen.append((kind, k, S, nz))
+            nz += S.n_gens
+        self.nz = nz
+        rows = _Rows(nz)
+        Ix = sp.eye(nx)
+        for k in range(N):
+            rows.add({self._x(k + 1): Ix, self._x(k): -A, self._v(k): -B}, nx, 0.0, 0.0)
+        if initial in ("state", "given"):
+            self._init = rows.add({self._x(0): Ix}, nx, 0.0, 0.0)
+        elif rep == "hrep":
+            self._init = rows.add({self._x(0): gamma.H}, gamma.n_facets, 0.0, np.inf)  # lo set per step
+            self._gamma = gamma
+        if rep == "hrep":
+            for k in range(N):
+                rows.add({self._x(k): X.H}, X.n_facets, -np.inf, X.h)
+                rows.add({self._v(k): U.H}, U.n_facets, -np.inf, U.h)
+            rows.add({self._x(N): Xf.H}, Xf.n_facets, -np.inf, Xf.h)
+        else:
+            for kind, k, S, off in self._gen:
+                if kind == "g":
+                    # ξ_0 + G_Γ α = x - c_Γ  (rhs set per step), A_Γ α = b_Γ
+                    self._init = rows.add({self._x(0): Ix, off: S.generators}, nx, 0.0, 0.0)
+                    self._gamma = S
+                else:
+                    var = self._x(k) if kind == "x" else self._v(k)
+                    dim = nx if kind == "x" else nu
+                    rows.add({var: sp.eye(dim), off: -S.generators}, dim, S.center, S.center)
+                if S.n_cons:
+                    rows.add({off: S.A}, S.n_cons, S.b, S.b)
+                rows.add({off: sp.eye(S.n_gens)}, S.n_gens, -1.0, 1.0)
+        if input_blocking is not None:
+            Nc = int(input_blocking)
+            if not 1 <= Nc <= N:
+                raise ValidationError(f"input_blocking (control horizon) must be in [1, {N}], got {Nc}")
+            for k in range(Nc, N):
+                rows.add({self._v(k): sp.eye(nu), self._v(Nc - 1): -sp.eye(nu)}, nu, 0.0, 0.0)
+        M, self._lo, self._hi = rows.build()
+        Hd = [np.asarray(Q, float)] * N + [np.asarray(P, float)] + [np.asarray(R, float)] * N
+        H = sp.block_diag(Hd + [REG_GENERATOR * sp.eye(nz - nx * (N + 1) - nu * N)], format="csc")
+        self._Q, self._R, self._P = (np.asarray(Q, float), np.asarray(R, float), np.asarray(P, float))
+        self._q = np.zeros(nz)
+        self.model = QPModel(H, self._q, M, self._lo, self._hi, backend=backend)
+        self.n_constraints = M.shape[0]
+
+    def _x(self, k: int) -> int:
+        return self.o_x + k * self.nx
+
+    def _v(self, k: int) -> int:
+        return self.o_v + k * self.nu
+
+    def solve(self, x: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray, xi0: np.ndarray | None = None
+              ) -> tuple[np.ndarray | None, np.ndarray | None, SolveResult]:
+        """Solve for measured state ``x`` (nx,), references (N+1, nx) and (N, nu).
+
+        Returns the nominal state plan (N+1, nx), input plan (N, nu) and the solver result.
+        """
+        N, nx, nu = self.N, self.nx, self.nu
+        q = self._q
+        q[: nx * (N + 1)] = -np.concatenate([x_ref[:N] @ self._Q.T, (self._P @ x_ref[N])[None]], axis=0).ravel()
+        q[self.o_v:self.o_v + nu * N] = -(u_ref @ self._R.T).ravel()
+        lo, hi = self._lo, self._hi
+        s = self._init
+        if self.initial in ("state", "given"):
+            v = x if self.initial == "state" else xi0
+            lo[s] = v
+            hi[s] = v
+        elif self.rep == "hrep":
+            lo[s] = self._gamma.H @ x - self._gamma.h
+        else:
+            lo[s] = x - self._gamma.center
+            hi[s] = lo[s]
+        r = self.model.solve(q=q, lo=lo, hi=hi)
+        if not r.ok:
+            return None, None, r
+        z = r.x
+        return z[: self.o_v].reshape(N + 1, nx), z[self.o_v:self.o_v + nu * N].reshape(N, nu), r

@@ -1,0 +1,122 @@
+"""Discrete-time linear systems and the LQR gain (sign convention written once here).
+
+Sign convention (used everywhere in zonoset_mpc): **u = -K x**, so that
+``A - B K`` is Schur for the gain returned by :func:`dlqr`. The tube MPC
+ancillary law is ``u = v - K (x - ξ)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from zonoset import ValidationError
+from zonoset._validate import as_matrix, as_scalar
+
+__all__ = ["LinearSystem", "dlqr"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinearSystem:
+    """``x+ = A x + B u`` (discrete time).
+
+    Parameters
+    ----------
+    A : array_like, shape (nx, nx)
+    B : array_like, shape (nx, nu)
+    dt : float, optional
+        Sampling time in seconds (informative).
+
+    Examples
+    --------
+    >>> sys = LinearSystem([[1.0, 1.0], [0.0, 1.0]], [[0.5], [1.0]], dt=1.0)
+    >>> sys.nx, sys.nu
+    (2, 1)
+    >>> sys.step([0.0, 1.0], [1.0]).tolist()
+    [1.5, 2.0]
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    dt: float | None = None
+
+    def __post_init__(self) -> None:
+        A = as_matrix(self.A, "A")
+        if A.shape[0] != A.shape[1]:
+            raise ValidationError(f"A must be square, got shape {A.shape}")
+        B = np.asarray(self.B, dtype=float)
+        if B.ndim == 1:
+            B = B.reshape(-1, 1)
+        B = as_matrix(B, "B", rows=A.shape[0], rows_what="the number of states, from A")
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        if self.dt is not None:
+            object.__setattr__(self, "dt", as_scalar(self.dt, "dt", positive=True))
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return int(self.A.shape[0])
+
+    @property
+    def nu(self) -> int:
+        """Number of inputs."""
+        return int(self.B.shape[1])
+
+    @classmethod
+    def from_continuous(cls, Ac: Any, Bc: Any, dt: float) -> "LinearSystem":
+        """Exact zero-order-hold discretisation: ``expm([[Ac, Bc], [0, 0]] dt)``.
+
+        >>> s = LinearSystem.from_continuous([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], 1.0)
+        >>> s.B.ravel().tolist()
+        [0.5, 1.0]
+        """
+        Ac = as_matrix(Ac, "Ac")
+        Bc = np.asarray(Bc, dtype=float)
+        Bc = as_matrix(Bc.reshape(-1, 1) if Bc.ndim == 1 else Bc, "Bc", rows=Ac.shape[0])
+        dt = as_scalar(dt, "dt", positive=True)
+        n, m = Bc.shape
+        M = np.zeros((n + m, n + m))
+        M[:n, :n] = Ac
+        M[:n, n:] = Bc
+        E = sla.expm(M * dt)
+        return cls(E[:n, :n], E[:n, n:], dt)
+
+    def step(self, x: Any, u: Any, w: Any = None) -> np.ndarray:
+        """``A x + B u (+ w)``."""
+        out = self.A @ np.asarray(x, float) + self.B @ np.atleast_1d(np.asarray(u, float))
+        return out if w is None else out + np.asarray(w, float)
+
+    def __call__(self, x: Any, u: Any, w: Any, t: Any = None) -> np.ndarray:
+        """Plant interface of :func:`zonoset_mpc.simulate`: ``x, u, w, t -> x_next``."""
+        return self.step(x, u, w)
+
+
+def dlqr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete-time LQR: ``K = (R + B'PB)^-1 B'PA`` with P from the DARE.
+
+    Returns ``(K, P, eigs)``: the gain for **u = -K x**, the DARE solution
+    (terminal cost), and the eigenvalues of ``A - B K`` (all inside the unit circle).
+
+    >>> K, P, e = dlqr([[1.0, 1.0], [0.0, 1.0]], [[0.5], [1.0]], np.eye(2), [[0.01]])
+    >>> np.round(K, 4).tolist()
+    [[0.6609, 1.3261]]
+    """
+    A = as_matrix(A, "A")
+    B = np.asarray(B, float)
+    B = as_matrix(B.reshape(-1, 1) if B.ndim == 1 else B, "B", rows=A.shape[0])
+    Q = as_matrix(np.atleast_2d(Q), "Q", rows=A.shape[0], cols=A.shape[0])
+    R = as_matrix(np.atleast_2d(R), "R", rows=B.shape[1], cols=B.shape[1])
+    if np.min(np.linalg.eigvalsh((Q + Q.T) / 2)) < 0:
+        raise ValidationError("Q must be positive semidefinite")
+    if np.min(np.linalg.eigvalsh((R + R.T) / 2)) <= 0:
+        raise ValidationError("R must be positive definite")
+    try:
+        P = sla.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValidationError(f"dlqr: the Riccati equation has no stabilizing solution ({exc})") from None
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    return K, P, np.linalg.eigvals(A - B @ K)
