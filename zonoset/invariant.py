@@ -168,6 +168,11 @@ def mrpi_outer(
     if Wh is not None and not np.all(Wh.h > tol.containment):
         raise ValidationError("W must contain the origin in its interior (RKKM05 Algorithm 1 needs it); "
                               "for a flat W, add a small box: W + Zonotope.from_box(-d, d)")
+    if Wh is None:
+        n = W.dim
+        h = np.atleast_1d(W.support(np.hstack([np.eye(n), -np.eye(n)]), tol=tol))
+        if not (np.all(h > tol.containment) and bool(W.contains(np.zeros(n), tol=tol))):
+            raise ValidationError("W must contain the origin in its interior (RKKM05 Algorithm 1 needs it)")
     s, alpha, M_s = _rkkm_iteration(A, W, Wh, eps, s_max, tol)
     S = _f_alpha_s(A, W, s, alpha)
     cert = RPICertificate(True, "rkkm05-theorem", 0.0)

@@ -37,7 +37,10 @@ def plot(S: ConvexSet, ax: Any = None, dims: tuple[int, int] = (0, 1), *, tol: T
         (line,) = ax.plot(V[:, 0], V[:, 1], **style)
         return line
     style.setdefault("alpha", 0.4)
-    patch = Polygon(V, closed=True, **style)
+    try:
+        patch = Polygon(V, closed=True, **style)
+    except AttributeError as exc:
+        raise TypeError(f"plot: unknown style keyword ({exc})") from None
     ax.add_patch(patch)
     ax.update_datalim(V)
     ax.autoscale_view()

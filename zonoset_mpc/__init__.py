@@ -5,7 +5,7 @@ Sign convention: **u = -K x** (:func:`dlqr`); the tube MPC law is
 """
 
 from .controller import MPC, ControlResult, LQRController, PIDController, TubeMPC, steady_state_target
-from .simulate import (
+from .simulation import (
     Trajectory,
     constraint_violations,
     rmse,

@@ -26,6 +26,9 @@ __all__ = [
 #: Facet enumeration refuses zonotopes whose number of (n-1)-subsets of generators exceeds this.
 MAX_FACET_SUBSETS = 5_000_000
 _CHUNK = 200_000  # subsets handled per vectorized batch
+_TINY = 1e-300  # guards divisions by an exactly zero scale
+_SIGN_PIVOT = 1e-9  # entries of unit normals below this do not fix the canonical sign
+_NORMAL_DECIMALS = 10  # unit normals equal to this many decimals are one facet
 
 
 def _affine_hull(Z: Zonotope, tol: Tolerances) -> tuple[np.ndarray, np.ndarray]:
@@ -34,7 +37,7 @@ def _affine_hull(Z: Zonotope, tol: Tolerances) -> tuple[np.ndarray, np.ndarray]:
     if Z.n_gens == 0:
         return np.zeros((n, 0)), np.eye(n)
     U, s, _ = np.linalg.svd(Z.generators, full_matrices=True)
-    r = int(np.sum(s > tol.rank * max(s[0], 1e-300))) if s.size else 0
+    r = int(np.sum(s > tol.rank * max(s[0], _TINY))) if s.size else 0
     return U[:, :r], U[:, r:]
 
 
@@ -103,9 +106,9 @@ def _facets_full_rank(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         normals.append(a[keep] / nrm[keep, None])
     A = np.vstack(normals)
     # canonical sign: first entry of largest magnitude positive; then deduplicate
-    piv = np.argmax(np.abs(A) > 1e-9, axis=1)
+    piv = np.argmax(np.abs(A) > _SIGN_PIVOT, axis=1)
     A *= np.sign(A[np.arange(A.shape[0]), piv])[:, None]
-    A = np.unique(np.round(A, 10), axis=0)
+    A = np.unique(np.round(A, _NORMAL_DECIMALS), axis=0)
     A /= np.linalg.norm(A, axis=1, keepdims=True)
     w = np.abs(A @ G).sum(axis=1)
     return np.vstack([A, -A]), np.concatenate([w, w])
@@ -250,6 +253,8 @@ def _zonotope_vertices(Z: Zonotope, tol: Tolerances) -> np.ndarray:
         pts = np.array([[-w], [w]])
     elif r == 2:
         pts = _polygon_of_generators(Gr)
+        if Z.dim == 2 and np.linalg.det(U) < 0:
+            pts = pts[::-1]  # the basis U reflects the plane: restore counter-clockwise order
     else:
         from scipy.spatial import HalfspaceIntersection
 

@@ -117,8 +117,8 @@ def _inner(X: ConvexSet, Y: ConvexSet, tol: Tolerances) -> ConvexSet:
     rhs = np.zeros((n, mT))
     rhs[:, m:] = Yc.generators
     lo.append(rhs.ravel()); hi.append(rhs.ravel())
-    # G_X β + c = c_X - c_Y   (T's center is c + c_Y)
-    rows.append(block({o_c: sp.eye(n), o_b: GX}, n))
+    # c_X + G_X β = c + c_Y  (T's center),  i.e.  c - G_X β = c_X - c_Y
+    rows.append(block({o_c: sp.eye(n), o_b: -GX}, n))
     lo.append(Xc.center - Yc.center); hi.append(Xc.center - Yc.center)
     # constraints of X: A_X Γ = Λ A_T, A_X β + Λ b_T = b_X, A_T = [0 A_Y], b_T = b_Y
     if nc:
@@ -146,8 +146,10 @@ def _inner(X: ConvexSet, Y: ConvexSet, tol: Tolerances) -> ConvexSet:
     c = np.zeros(nv)
     c[o_phi:o_phi + m] = 1.0
     lb = np.full(nv, -np.inf)
+    ub = np.full(nv, np.inf)
     lb[o_phi:o_phi + m] = 0.0
-    r = LPModel(c, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), lb,
+    ub[o_phi:o_phi + m] = 1.0  # the template never grows beyond X's own generators (keeps the LP bounded)
+    r = LPModel(c, sp.vstack(rows, format="csc"), np.concatenate(lo), np.concatenate(hi), lb, ub,
                 maximize=True, tol=tol).solve()
     if r.status == "infeasible":
         return ConstrainedZonotope.empty(n)

@@ -12,6 +12,11 @@ from ..errors import ValidationError
 from ..sets import ConstrainedZonotope, Zonotope
 from ..tolerances import DEFAULT, Tolerances
 
+_MIN_PARALLEL = 1e-15  # floor of tol.parallel when turned into rounding decimals
+_ZERO_COEF = 1e-12  # relative size below which a constraint coefficient counts as zero
+_MAX_COND = 1e8  # Scott's basis is rejected (Girard box instead) above this condition number
+_ORDER_SLACK = 1e-12  # floor(order * n) computed robustly against rounding
+
 __all__ = [
     "compact", "reduce_order", "reduce_cz", "reduce_constraints", "remove_redundancy",
     "Girard", "Combastel", "PCA", "Scott", "REDUCTION_METHODS",
@@ -42,7 +47,7 @@ def compact(Z: Zonotope, *, tol: Tolerances = DEFAULT) -> Zonotope:
     piv = np.argmax(np.abs(U) > 0.5 / np.sqrt(Z.dim), axis=0)  # a robustly non-zero entry
     sgn = np.sign(U[piv, np.arange(U.shape[1])])
     U = U * sgn
-    decimals = max(1, int(round(-np.log10(max(tol.parallel, 1e-15)))))
+    decimals = max(1, int(round(-np.log10(max(tol.parallel, _MIN_PARALLEL)))))
     _, inv = np.unique(np.round(U, decimals), axis=1, return_inverse=True)
     inv = inv.ravel()
     k = int(inv.max()) + 1
@@ -117,7 +122,7 @@ class Scott:
         n = G_red.shape[0]
         _, _, piv = qr(G_all, pivoting=True, mode="economic")
         T = G_all[:, piv[:n]]
-        if T.shape[1] < n or np.linalg.cond(T) > 1e8:
+        if T.shape[1] < n or np.linalg.cond(T) > _MAX_COND:
             return Girard().enclose(G_red, G_all)
         return T * np.abs(np.linalg.solve(T, G_red)).sum(axis=1)
 
@@ -163,7 +168,7 @@ def reduce_order(Z: Zonotope, order: float, method: Any = "girard") -> Zonotope:
         raise ValidationError(f"order must be >= 1, got {order}")
     meth = _method(method)
     n, m = Z.dim, Z.n_gens
-    target = int(np.floor(order * n + 1e-12))
+    target = int(np.floor(order * n + _ORDER_SLACK))
     if m <= target:
         return Z
     G = Z.generators
@@ -187,7 +192,7 @@ def reduce_cz(Z: ConstrainedZonotope, order: float, method: Any = "girard") -> C
     if order < 1:
         raise ValidationError(f"order must be >= 1, got {order}")
     n, nc = Z.dim, Z.n_cons
-    target = max(int(np.floor(order * n + 1e-12)), n + nc)
+    target = max(int(np.floor(order * n + _ORDER_SLACK)), n + nc)
     if Z.n_gens <= target:
         return Z
     L = Zonotope(np.concatenate([Z.center, -Z.b]), np.vstack([Z.generators, Z.A]))
@@ -215,7 +220,7 @@ def _eliminate_one(Z: ConstrainedZonotope) -> ConstrainedZonotope:
     absA = np.abs(A)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = (np.abs(b)[:, None] + absA.sum(axis=1, keepdims=True) - absA) / absA
-    r[absA <= 1e-12 * max(1.0, absA.max())] = np.inf
+    r[absA <= _ZERO_COEF * max(1.0, absA.max())] = np.inf
     if not np.any(np.isfinite(r)):
         # all-zero constraint rows: either redundant (b = 0) or infeasible
         if np.any(np.abs(b) > 0):

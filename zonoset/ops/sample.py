@@ -16,6 +16,7 @@ __all__ = ["sample"]
 
 _BURN_IN = 50  # hit-and-run steps before the first sample
 _THIN = 5  # hit-and-run steps between samples
+_CHORD_EPS = 1e-14  # direction components below this do not bound the chord
 
 
 def sample(S: ConvexSet, k: int, rng: Any = None) -> np.ndarray:
@@ -60,8 +61,8 @@ def _hit_and_run(x0: np.ndarray, N: np.ndarray, C: np.ndarray, d: np.ndarray, k:
             slack = np.maximum(d - C @ x, 0.0)
             with np.errstate(divide="ignore"):
                 t = slack / a
-            hi = np.min(t[a > 1e-14], initial=np.inf)
-            lo = np.max(t[a < -1e-14], initial=-np.inf)
+            hi = np.min(t[a > _CHORD_EPS], initial=np.inf)
+            lo = np.max(t[a < -_CHORD_EPS], initial=-np.inf)
             if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
                 x = x + rng.uniform(lo, hi) * (N @ u)
         if s >= _BURN_IN and (s - _BURN_IN) % _THIN == _THIN - 1:

@@ -1,0 +1,72 @@
+"""The shipped JSON Schemas (``zonoset.set/1``, ``zonoset.tube/1``) and validation against them.
+
+Validation uses the ``jsonschema`` package (Draft 2020-12).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+from .errors import ValidationError
+
+__all__ = ["load_schema", "validate_document", "schema_for"]
+
+
+@lru_cache(maxsize=None)
+def _raw(name: str) -> dict:
+    return json.loads(resources.files("zonoset").joinpath("schemas", name).read_text(encoding="utf-8"))
+
+
+def load_schema(kind: str) -> dict:
+    """The schema ``"set"`` or ``"tube"`` as a dict (the tube schema has the set schema inlined)."""
+    if kind == "set":
+        return copy.deepcopy(_raw("set.schema.json"))
+    if kind == "tube":
+        tube = copy.deepcopy(_raw("tube.schema.json"))
+        s = copy.deepcopy(_raw("set.schema.json"))
+        defs = s.pop("$defs")
+        s.pop("$schema", None)
+        s.pop("$id", None)
+        s = json.loads(json.dumps(s).replace("#/$defs/", "#/$defs/set_"))
+        tube["$defs"]["set"] = s
+        for k, v in defs.items():
+            tube["$defs"][f"set_{k}"] = v
+        return tube
+    raise ValidationError(f"unknown schema {kind!r}; expected 'set' or 'tube'")
+
+
+def schema_for(doc: Any) -> str:
+    """Which schema a document claims: ``"tube"`` when it has ``"schema": "zonoset.tube/1"``, else ``"set"``."""
+    if isinstance(doc, dict) and doc.get("schema") == "zonoset.tube/1":
+        return "tube"
+    if isinstance(doc, dict) and isinstance(doc.get("schema"), str) and doc["schema"].startswith("zonoset.tube"):
+        raise ValidationError(f"$.schema: unsupported tube schema version {doc['schema']!r}; expected 'zonoset.tube/1'")
+    return "set"
+
+
+def validate_document(doc: Any, kind: str | None = None) -> str:
+    """Validate ``doc`` against its schema; return the schema name. Errors give the JSON path.
+
+    >>> validate_document({"type": "box", "lo": [0], "hi": [1]})
+    'set'
+    """
+    import jsonschema
+
+    kind = kind or schema_for(doc)
+    validator = jsonschema.Draft202012Validator(load_schema(kind))
+    errors = sorted(validator.iter_errors(doc), key=lambda e: (len(list(e.absolute_path)), e.json_path))
+    if errors:
+        best = jsonschema.exceptions.best_match(errors)
+        while best.context:
+            # inside oneOf/anyOf: skip branches rejected only for another "type" tag, go to the deepest error
+            ctx = [e for e in best.context if not (e.validator == "const" and list(e.path)[-1:] == ["type"])]
+            if not ctx:
+                break
+            best = max(ctx, key=lambda e: len(list(e.absolute_path)))
+        msg = best.message if len(best.message) <= 160 else best.message[:157] + "..."
+        raise ValidationError(f"{best.json_path}: {msg}")
+    return kind
