@@ -72,6 +72,7 @@ def intersect_halfspaces(Z: ConstrainedZonotope, H: Any, h: Any) -> ConstrainedZ
     ``s_i = (h_i - l_i)/2 (1 + xi_s)`` with a new generator variable ``xi_s``.
     When ``h_i < l_i`` the intersection is empty and an empty CZ is returned.
     """
+    Z = as_cz(Z, DEFAULT)
     H = np.atleast_2d(np.asarray(H, dtype=float))
     if H.shape[1] != Z.dim:
         raise DimensionError(f"intersect_halfspaces: H must have {Z.dim} columns, got shape {H.shape}")

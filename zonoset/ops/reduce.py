@@ -101,7 +101,7 @@ class PCA:
         return Girard().scores(G)
 
     def enclose(self, G_red: np.ndarray, G_all: np.ndarray) -> np.ndarray:
-        U, _, _ = np.linalg.svd(np.hstack([G_red, -G_red]), full_matrices=True)
+        U, _, _ = np.linalg.svd(G_red, full_matrices=False)  # the generators lie in span(U)
         return U * np.abs(U.T @ G_red).sum(axis=1)
 
 

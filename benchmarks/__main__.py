@@ -1,0 +1,163 @@
+"""Run the zonoset benchmark suites: ``python -m benchmarks [--quick] [--out DIR] [--only sets,rpi]``.
+
+Markdown tables go to stdout, one progress line per case to stderr; the
+figures (with machine info and package versions) go to ``DIR/benchmarks.json``
+(written atomically) and the plot ``DIR/rpi_time_vs_dim.png``.
+
+A suite is a module ``benchmarks.bench_<name>`` with ``run(quick, progress) ->
+list[dict]`` (one row per case; ``row["table"]`` names the table it belongs
+to) and optionally ``TABLES`` (table name -> columns for
+:func:`benchmarks._harness.markdown_table`). Add a name to ``SUITES`` to
+register a new one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib
+import os
+import sys
+import time
+from typing import Sequence
+
+from ._harness import machine_info, markdown_table, write_json
+
+#: Suite name -> module (``benchmarks.<module>``), in run order.
+SUITES = {"sets": "bench_sets", "rpi": "bench_rpi"}
+
+_META = {"suite", "table"}
+
+
+def _columns(rows: list[dict]) -> list[str]:
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in _META and k not in cols]
+    return cols
+
+
+def render(module, rows: list[dict]) -> str:
+    """Markdown for one suite's rows: one table per ``row["table"]``, then any notes."""
+    tables = dict(getattr(module, "TABLES", {}))
+    order = list(tables) + [t for t in dict.fromkeys(r.get("table", "results") for r in rows) if t not in tables]
+    out = []
+    for t in order:
+        sub = [r for r in rows if r.get("table", "results") == t]
+        if not sub:
+            continue
+        if t == "skipped":
+            out.append("Skipped on purpose:\n\n" + "\n".join(f"- {r['case']}: {r['note']}" for r in sub))
+            continue
+        out.append(f"### {t}\n\n" + markdown_table(sub, tables.get(t) or _columns(sub)))
+    return "\n\n".join(out)
+
+
+def targets_of(rows: list[dict]) -> list[dict]:
+    """The rows that carry a speed target, summarized."""
+    out = []
+    for r in rows:
+        if r.get("target_t") is not None and r.get("status"):
+            desc = ", ".join(f"{k}={r[k]}" for k in ("n", "m", "nc", "order", "rho", "epsilon", "method", "op")
+                             if k in r and r[k] is not None)
+            out.append({"suite": r.get("suite"), "table": r.get("table"), "case": desc,
+                        "median_t": r.get("median_t"), "target_t": r["target_t"], "status": r["status"]})
+    return out
+
+
+def plot_rpi(rows: list[dict], path: str) -> str | None:
+    """Log-log plot of mrpi_outer median time against n (one line per ρ and ε); returns the path."""
+    mr = [r for r in rows if r.get("table") == "mrpi_outer"]
+    if not mr:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for rho in sorted({r["rho"] for r in mr}):
+        for eps in sorted({r["epsilon"] for r in mr}, reverse=True):
+            sub = sorted((r for r in mr if r["rho"] == rho and r["epsilon"] == eps), key=lambda r: r["n"])
+            if sub:
+                ax.plot([r["n"] for r in sub], [r["median_t"] * 1e3 for r in sub], marker="o",
+                        linestyle="-" if rho == max(x["rho"] for x in mr) else "--", label=f"ρ={rho}, ε={eps:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("state dimension n")
+    ax.set_ylabel("mrpi_outer median time [ms]")
+    ax.set_title("zonoset ε-mRPI (box W)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _loadavg() -> list[float] | None:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except (AttributeError, OSError):  # not on every platform
+        return None
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m benchmarks", description="zonoset benchmark suites")
+    p.add_argument("--quick", action="store_true", help="small sizes and few repeats (a few seconds)")
+    p.add_argument("--out", default="bench_out", help="output folder (default: bench_out)")
+    p.add_argument("--only", default=None,
+                   help=f"comma-separated suites to run (default: all of {','.join(SUITES)})")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit code (0 on success, 2 on a bad ``--only``)."""
+    args = _parse(argv)
+    names = list(SUITES) if not args.only else [s.strip() for s in args.only.split(",") if s.strip()]
+    unknown = [s for s in names if s not in SUITES]
+    if unknown:
+        print(f"unknown suite(s) {unknown}; choose from {list(SUITES)}", file=sys.stderr)
+        return 2
+
+    def progress(msg: str) -> None:
+        print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+    load_start = _loadavg()
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    suites: dict[str, list[dict]] = {}
+    durations: dict[str, float] = {}
+    print(f"# zonoset benchmarks{' (quick)' if args.quick else ''}\n")
+    for name in names:
+        module = importlib.import_module(f"{__package__ or 'benchmarks'}.{SUITES[name]}")
+        t0 = time.perf_counter()
+        rows = module.run(args.quick, progress)
+        durations[name] = time.perf_counter() - t0
+        suites[name] = rows
+        print(f"## {name}\n\n{render(module, rows)}\n", flush=True)
+    targets = [t for name in names for t in targets_of(suites[name])]
+    if targets:
+        print("## targets\n\n" + markdown_table(targets, [("suite", "suite"), ("case", "case"),
+                                                          ("median_t", "median"), ("target_t", "target"),
+                                                          ("status", "PASS/FAIL")]) + "\n")
+    os.makedirs(args.out, exist_ok=True)
+    plot = plot_rpi([r for rows in suites.values() for r in rows], os.path.join(args.out, "rpi_time_vs_dim.png"))
+    payload = {
+        "schema": "zonoset-benchmarks/1",
+        "started": started,
+        "quick": bool(args.quick),
+        "argv": list(argv) if argv is not None else sys.argv[1:],
+        "machine": machine_info(),
+        "loadavg": {"start": load_start, "end": _loadavg()},
+        "suites": suites,
+        "durations_s": durations,
+        "targets": targets,
+        "plot": os.path.basename(plot) if plot else None,
+        "units": "seconds (keys ending in _t)",
+    }
+    write_json(os.path.join(args.out, "benchmarks.json"), payload)
+    progress(f"wrote {os.path.join(args.out, 'benchmarks.json')}" + (f" and {plot}" if plot else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
