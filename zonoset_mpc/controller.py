@@ -122,7 +122,7 @@ class TubeMPC(_RefMixin):
     (impossible in theory for w ∈ W) the controller applies the shifted
     previous plan ``v = v_1``, ``ξ = ξ_1`` with the ancillary feedback, and
     reports ``status="fallback:<status>"``; with no previous plan it applies
-    ``u = u_s - K (x - x_s)`` clipped into U's interval hull.
+    ``u = u_s - K (x - x_s)``. Fallback inputs are clipped into U's interval hull.
     """
 
     def __init__(self, design: TubeDesign, rep: str = "hrep", solver: str = "clarabel", initial: str = "free",
@@ -188,8 +188,8 @@ class TubeMPC(_RefMixin):
             else:
                 xi, v = xs[0], us[0]
         u = v - K @ (x - xi)
-        if status != "optimal" and self._plan is None:
-            u = np.clip(u, self._ulo, self._uhi)
+        if status != "optimal":
+            u = np.clip(u, self._ulo, self._uhi)  # the safe action stays inside U's interval hull
         return ControlResult(u, xi, v, status, r.solve_time, r.iterations, time.perf_counter() - t0,
                              self._plan)
 

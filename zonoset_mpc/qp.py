@@ -26,7 +26,10 @@ from zonoset.solvers import QPModel, SolveResult
 __all__ = ["NominalQP", "REG_GENERATOR"]
 
 #: Weight on generator variables: makes the Hessian positive definite for active-set
-#: solvers; it changes the optimal (ξ, v) by at most this order of magnitude.
+#: solvers (DAQP failed on the double integrator with 1e-9). Where the exact optimal cost is
+#: itself of this order (states near the target), the nominal (ξ*, v*) can move noticeably
+#: (1e-4 on the double integrator) but along ``v - v* = -K (ξ - ξ*)``, so the applied input
+#: ``u = v - K (x - ξ)`` is unchanged to solver tolerance (tests/mpc/test_tube_mpc.py).
 REG_GENERATOR = 1e-7
 
 

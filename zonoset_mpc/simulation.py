@@ -92,7 +92,8 @@ def simulate(plant: Any, controller: Any, x0: Any, steps: int, *, disturbance: C
         tt.append(res.step_time)
         stat.append(res.status)
     ref_arr = np.array(refs) if refs and len({r.shape for r in refs}) == 1 else np.array([])
-    return Trajectory(np.arange(steps + 1) * dt, np.array(xs), np.array(us).reshape(steps, -1),
+    nu = us[0].shape[0] if us else int(np.atleast_1d(controller.step(x, None).u).shape[0])
+    return Trajectory(np.arange(steps + 1) * dt, np.array(xs), np.array(us).reshape(steps, nu),
                       np.array(noms).reshape(steps, nx), ref_arr, np.array(ws).reshape(steps, nx),
                       np.array(st), np.array(tt), stat)
 

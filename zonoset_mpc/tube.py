@@ -97,6 +97,7 @@ def design_tube(
     terminal: str = "mpi",
     *,
     max_order: float | None = None,
+    tube_states: Any = None,
 ) -> TubeDesign:
     """Design a tube MPC (Mayne, Seron and Raković, Automatica 41, 2005).
 
@@ -112,6 +113,14 @@ def design_tube(
     epsilon : accuracy of the ε-mRPI outer set Γ (:func:`zonoset.mrpi_outer`).
     terminal : {"mpi", "none"}
     max_order : optional order reduction of Γ (outer, re-certified RPI).
+    tube_states : sequence of int, optional
+        Indices of the states the ancillary feedback and the tube act on (default:
+        all). The other states must not feed them (``A[tube, other] = 0``), must
+        receive no disturbance (W zero there) and get no feedback (``K[:, other] = 0``;
+        a default K is the LQR gain of the sub-system). Γ is then computed on the
+        sub-system and embedded with zero width on the other states, so
+        ``x - ξ_0 ∈ Γ`` pins those states to their measurement. Used by the
+        hexacopter study, whose position integrators carry no tube.
 
     Raises
     ------
@@ -134,13 +143,21 @@ def design_tube(
     Q = as_matrix(np.atleast_2d(Q), "Q", rows=system.nx, cols=system.nx)
     R = as_matrix(np.atleast_2d(R), "R", rows=system.nu, cols=system.nu)
     K_lqr, P, _ = dlqr(system.A, system.B, Q, R)
-    K = K_lqr if K is None else as_matrix(np.atleast_2d(K), "K", rows=system.nu, cols=system.nx)
+    idx = _tube_index(tube_states, system.nx)
+    if K is None:
+        K = K_lqr if idx is None else _sub_lqr(system, Q, R, idx)
+    else:
+        K = as_matrix(np.atleast_2d(K), "K", rows=system.nu, cols=system.nx)
     AK = system.A - system.B @ K
-    rho = float(np.max(np.abs(np.linalg.eigvals(AK))))
+    if idx is None:
+        A_err, W_err = AK, W
+    else:
+        A_err, W_err = _sub_error_system(system, AK, K, W, idx)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A_err))))
     if rho >= 1.0:
         raise ValidationError(f"A - B K must be Schur stable: spectral radius {rho:.6g} >= 1")
-    tube = zs.mrpi_outer(AK, W, epsilon=epsilon, max_order=max_order)
-    G = tube.set
+    tube = zs.mrpi_outer(A_err, W_err, epsilon=epsilon, max_order=max_order)
+    G = tube.set if idx is None else _embed(tube.set, idx, system.nx)
     T = zs.tighten(Xh, Uh, G, K)
     gamma_hrep = None
     if isinstance(G, Zonotope):
@@ -160,3 +177,42 @@ def design_tube(
             term_g = ConstrainedZonotope.from_hpolytope(term)
     return TubeDesign(system, K, P, Q, R, horizon, tube, G, gamma_hrep, Xh, Uh, W, T.state_hrep, T.input_hrep,
                       T.state_grep, T.input_grep, term, term_g)
+
+
+def _tube_index(tube_states: Any, nx: int) -> np.ndarray | None:
+    if tube_states is None:
+        return None
+    idx = np.asarray(tube_states)
+    if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer) or len(set(idx.tolist())) != idx.size \
+            or np.any(idx < 0) or np.any(idx >= nx):
+        raise ValidationError(f"tube_states must be distinct state indices in [0, {nx}), got {tube_states!r}")
+    return None if idx.size == nx else np.sort(idx)
+
+
+def _sub_lqr(system: LinearSystem, Q: np.ndarray, R: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    Ks, _, _ = dlqr(system.A[np.ix_(idx, idx)], system.B[idx], Q[np.ix_(idx, idx)], R)
+    K = np.zeros((system.nu, system.nx))
+    K[:, idx] = Ks
+    return K
+
+
+def _sub_error_system(system: LinearSystem, AK: np.ndarray, K: np.ndarray, W: Any, idx: np.ndarray):
+    other = np.setdiff1d(np.arange(system.nx), idx)
+    if np.any(AK[np.ix_(idx, other)] != 0):
+        raise ValidationError("tube_states: the tube states must not depend on the other states (A - BK has "
+                              "non-zero entries from them)")
+    if np.any(K[:, other] != 0):
+        raise ValidationError("tube_states: K must be zero on the states outside the tube")
+    if not isinstance(W, Zonotope):
+        raise ValidationError("tube_states needs W as a Zonotope (box)")
+    if np.any(W.center[other] != 0) or np.any(W.generators[other] != 0):
+        raise ValidationError("tube_states: W must be zero on the states outside the tube")
+    return AK[np.ix_(idx, idx)], W.project(idx.tolist())
+
+
+def _embed(G: Any, idx: np.ndarray, nx: int) -> Zonotope:
+    if not isinstance(G, Zonotope):
+        raise ValidationError("tube_states needs a zonotopic tube")
+    E = np.zeros((nx, idx.size))
+    E[idx, np.arange(idx.size)] = 1.0
+    return Zonotope(E @ G.center, E @ G.generators)
