@@ -83,6 +83,12 @@ def _facets_full_rank(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if r == 1:
         w = float(np.abs(G).sum())
         return np.array([[1.0], [-1.0]]), np.array([w, w])
+    if m == r:
+        # a parallelotope: the facet normals are the rows of G^-1 (no subset enumeration)
+        A = np.linalg.inv(G)
+        A /= np.linalg.norm(A, axis=1, keepdims=True)
+        w = np.abs(A @ G).sum(axis=1)
+        return np.vstack([A, -A]), np.concatenate([w, w])
     count = comb(m, r - 1)
     if count > MAX_FACET_SUBSETS:
         raise ValidationError(
