@@ -61,7 +61,18 @@ def steady_state_target(A: np.ndarray, B: np.ndarray, C: np.ndarray, r: np.ndarr
 
 
 class _RefMixin:
-    """Reference handling shared by the MPC controllers."""
+    """State checks, reset and reference handling shared by the MPC controllers."""
+
+    def reset(self) -> None:
+        """Forget the previous plan and the reference cache."""
+        self._plan = None
+        self._ref_key, self._ref_cache = None, None
+
+    def _state(self, x: Any) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self._sys.nx,) or not np.all(np.isfinite(x)):
+            raise ValidationError(f"x must be a finite vector of shape ({self._sys.nx},), got {x.shape}")
+        return x
 
     def _refs(self, ref: Any) -> tuple[np.ndarray, np.ndarray]:
         N, nx, nu = self._qp.N, self._sys.nx, self._sys.nu
@@ -154,17 +165,10 @@ class TubeMPC(_RefMixin):
         self._ulo, self._uhi = d.U.interval_hull()
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the previous plan and the reference cache."""
-        self._plan = None
-        self._ref_key, self._ref_cache = None, None
-
     def step(self, x: Any, ref: Any = None) -> ControlResult:
         """One control step: solve the nominal QP and apply ``u = v* - K (x - ξ*)``."""
         t0 = time.perf_counter()
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self._sys.nx,) or not np.all(np.isfinite(x)):
-            raise ValidationError(f"x must be a finite vector of shape ({self._sys.nx},), got {x.shape}")
+        x = self._state(x)
         xs, us = self._refs(ref)
         xi0 = None
         if self.initial == "nominal":
@@ -227,17 +231,10 @@ class MPC(_RefMixin):
         self._ulo, self._uhi = as_hpolytope(U, "U").interval_hull()
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the reference cache and previous plan."""
-        self._plan = None
-        self._ref_key, self._ref_cache = None, None
-
     def step(self, x: Any, ref: Any = None) -> ControlResult:
         """Solve the nominal QP from ``ξ_0 = x`` and apply ``v_0*``."""
         t0 = time.perf_counter()
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self._sys.nx,) or not np.all(np.isfinite(x)):
-            raise ValidationError(f"x must be a finite vector of shape ({self._sys.nx},), got {x.shape}")
+        x = self._state(x)
         xs, us = self._refs(ref)
         X, V, r = self._qp.solve(x, xs, us)
         if r.ok:
