@@ -2,7 +2,8 @@
 
 Markdown tables go to stdout, one progress line per case to stderr; the
 figures (with machine info and package versions) go to ``DIR/benchmarks.json``
-(written atomically) and the plot ``DIR/rpi_time_vs_dim.png``.
+(written atomically) and the plots ``DIR/rpi_time_vs_dim.png`` and
+``DIR/mpc_step_times.png``.
 
 A suite is a module ``benchmarks.bench_<name>`` with ``run(quick, progress) ->
 list[dict]`` (one row per case; ``row["table"]`` names the table it belongs
@@ -24,7 +25,7 @@ from typing import Sequence
 from ._harness import machine_info, markdown_table, write_json
 
 #: Suite name -> module (``benchmarks.<module>``), in run order.
-SUITES = {"sets": "bench_sets", "rpi": "bench_rpi"}
+SUITES = {"sets": "bench_sets", "rpi": "bench_rpi", "mpc": "bench_mpc"}
 
 _META = {"suite", "table"}
 
@@ -94,6 +95,56 @@ def plot_rpi(rows: list[dict], path: str) -> str | None:
     return path
 
 
+def plot_mpc(rows: list[dict], path: str) -> str | None:
+    """Box plots of the per-step TubeMPC step time, H-rep vs G-rep per horizon; one panel per (system, solver)."""
+    cl = [r for r in rows if r.get("suite") == "mpc" and r.get("step_times_t") and r.get("rep")]
+    if not cl:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    systems = list(dict.fromkeys(r["system"] for r in cl))
+    solvers = list(dict.fromkeys(r["solver"] for r in cl))
+    fig, axes = plt.subplots(len(systems), len(solvers), figsize=(4.8 * len(solvers), 3.6 * len(systems)),
+                             squeeze=False)
+    colors = {"hrep": "tab:blue", "grep": "tab:orange"}
+    for i, system in enumerate(systems):
+        for j, solver in enumerate(solvers):
+            ax = axes[i][j]
+            sub = [r for r in cl if r["system"] == system and r["solver"] == solver]
+            horizons = sorted({r["N"] for r in sub})
+            for k, rep in enumerate(("hrep", "grep")):
+                data, pos = [], []
+                for h, N in enumerate(horizons):
+                    r = next((x for x in sub if x["N"] == N and x["rep"] == rep), None)
+                    if r is not None:
+                        data.append([t * 1e3 for t in r["step_times_t"]])
+                        pos.append(3 * h + k)
+                if data:
+                    bp = ax.boxplot(data, positions=pos, widths=0.8, patch_artist=True, showfliers=True,
+                                    flierprops={"markersize": 2, "alpha": 0.4})
+                    for box in bp["boxes"]:
+                        box.set_facecolor(colors[rep])
+                        box.set_alpha(0.6)
+                    ax.plot([], [], color=colors[rep], lw=6, alpha=0.6, label=rep)
+            ax.set_xticks([3 * h + 0.5 for h in range(len(horizons))])
+            ax.set_xticklabels([f"N={N}" for N in horizons])
+            ax.set_yscale("log")
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.set_ylabel("TubeMPC.step time [ms]")
+            ax.set_title(f"{system}, {solver}", fontsize=10)
+            ax.grid(True, which="both", axis="y", alpha=0.3)
+            ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def _loadavg() -> list[float] | None:
     try:
         return [round(x, 2) for x in os.getloadavg()]
@@ -140,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
                                                           ("median_t", "median"), ("target_t", "target"),
                                                           ("status", "PASS/FAIL")]) + "\n")
     os.makedirs(args.out, exist_ok=True)
-    plot = plot_rpi([r for rows in suites.values() for r in rows], os.path.join(args.out, "rpi_time_vs_dim.png"))
+    all_rows = [r for rows in suites.values() for r in rows]
+    plot = plot_rpi(all_rows, os.path.join(args.out, "rpi_time_vs_dim.png"))
+    plots = [p for p in (plot, plot_mpc(all_rows, os.path.join(args.out, "mpc_step_times.png"))) if p]
     payload = {
         "schema": "zonoset-benchmarks/1",
         "started": started,
@@ -152,10 +205,11 @@ def main(argv: list[str] | None = None) -> int:
         "durations_s": durations,
         "targets": targets,
         "plot": os.path.basename(plot) if plot else None,
+        "plots": [os.path.basename(p) for p in plots],
         "units": "seconds (keys ending in _t)",
     }
     write_json(os.path.join(args.out, "benchmarks.json"), payload)
-    progress(f"wrote {os.path.join(args.out, 'benchmarks.json')}" + (f" and {plot}" if plot else ""))
+    progress(f"wrote {os.path.join(args.out, 'benchmarks.json')}" + (f" and {', '.join(plots)}" if plots else ""))
     return 0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -23,7 +24,10 @@ def test_quick_benchmarks_run_and_report(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
     for heading in ("## sets", "### zonotope ops", "### constrained zonotope support (LP)", "## rpi",
-                    "### mrpi_outer", "### order reduction", "## targets"):
+                    "### mrpi_outer", "### order reduction", "## mpc",
+                    "### closed loop: double integrator (2 states, 1 input)",
+                    "### closed loop: hexacopter (7 states, 4 inputs)", "### targets: hexacopter, N = 10",
+                    "### peer: do-mpc + IPOPT, hexacopter N = 10", "## targets"):
         assert heading in out, heading
     assert "| median |" in out or "| median" in out
     assert "[bench]" in proc.stderr  # progress lines go to stderr
@@ -32,13 +36,32 @@ def test_quick_benchmarks_run_and_report(tmp_path):
     for key in ("machine", "suites", "targets", "quick", "durations_s"):
         assert key in payload, key
     assert payload["quick"] is True
-    assert set(payload["suites"]) == {"sets", "rpi"}
+    assert set(payload["suites"]) == {"sets", "rpi", "mpc"}
     for key in ("python", "cpu_count", "packages"):
         assert key in payload["machine"], key
     mrpi = [r for r in payload["suites"]["rpi"] if r.get("table") == "mrpi_outer"]
     assert mrpi and all({"median_t", "p99_t", "max_t", "s", "alpha", "n_gens"} <= set(r) for r in mrpi)
     assert all(t["status"] in ("PASS", "FAIL") for t in payload["targets"])
     assert (tmp_path / "rpi_time_vs_dim.png").stat().st_size > 0
+
+    # mpc: every (system, horizon, solver, rep) of the quick run, with per-step times; no timing asserts
+    mpc = payload["suites"]["mpc"]
+    loops = [r for r in mpc if r.get("table", "").startswith("closed loop")]
+    assert {(r["system"], r["N"], r["solver"], r["rep"]) for r in loops} == {
+        (s, N, solver, rep) for s in ("double integrator", "hexacopter") for N in (5, 10)
+        for solver in ("clarabel", "daqp") for rep in ("hrep", "grep")}
+    for r in loops:
+        assert {"solve_median_t", "solve_p99_t", "solve_max_t", "median_t", "p99_t", "max_t",
+                "overhead_pct"} <= set(r)
+        assert len(r["step_times_t"]) == r["steps"] > 0
+    assert any(t["suite"] == "mpc" for t in payload["targets"])
+    peer = [r for r in mpc if r.get("table", "").startswith("peer")]
+    if importlib.util.find_spec("do_mpc") is None:
+        assert peer and "do-mpc not installed" in str(peer[0].get("note"))
+    else:  # installed: the peer must have run (a failure inside it would be reported as a note)
+        assert peer and "median_t" in peer[0], peer[:1]
+        assert any("speedup" in r for r in peer)
+    assert (tmp_path / "mpc_step_times.png").stat().st_size > 0
 
 
 @pytest.mark.skipif(not (ROOT / "benchmarks" / "__main__.py").exists(), reason="benchmarks/ not in this checkout")

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import io
-import os
-import tempfile
-from pathlib import Path
 from typing import Any
+
+from .atomic import save_figure_atomic
 
 
 def draw_sets(sets: list[tuple[str, Any]], dims: tuple[int, int], out: str) -> None:
@@ -23,15 +21,4 @@ def draw_sets(sets: list[tuple[str, Any]], dims: tuple[int, int], out: str) -> N
     ax.set_xlabel(f"x{dims[0]}")
     ax.set_ylabel(f"x{dims[1]}")
     ax.legend(loc="best", fontsize=8)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    path = Path(out)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    save_figure_atomic(fig, out, dpi=100)

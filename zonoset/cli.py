@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from . import __version__
+from .atomic import write_json_atomic
 from .errors import NotConvergedError, SolverError, ValidationError, ZonosetError
 
 EXIT_USER, EXIT_SOLVER, EXIT_NOT_CONVERGED = 2, 3, 4
@@ -32,8 +33,11 @@ def _read_json(path: str) -> Any:
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: no such file")
+    def no_constant(name: str) -> Any:
+        raise UserError(f"{path}: {name} is not valid JSON (numbers must be finite)")
+
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
+        return json.loads(p.read_text(encoding="utf-8"), parse_constant=no_constant)
     except json.JSONDecodeError as exc:
         raise UserError(f"{path}: malformed JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except UnicodeDecodeError:
@@ -41,15 +45,15 @@ def _read_json(path: str) -> Any:
 
 
 def _cmd_tube(args: argparse.Namespace) -> int:
-    from zonoset_mpc.examples._common import write_json_atomic
     from zonoset_mpc.tube_io import design_from_system_dict, tube_to_dict
 
     doc = _read_json(args.system)
     reps = tuple(r.strip() for r in args.rep.split(",") if r.strip())
+    if not reps:
+        raise UserError("--rep: give hrep, grep or hrep,grep")
     for r in reps:
         if r not in ("hrep", "grep"):
             raise UserError(f"--rep: unknown representation {r!r}; use hrep, grep or hrep,grep")
-    _progress(f"designing the tube for {args.system}")
     design = design_from_system_dict(doc, epsilon=args.epsilon, max_order=args.max_order)
     out = tube_to_dict(design, reps, meta={"source": str(args.system)})
     if args.output:

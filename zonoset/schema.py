@@ -57,6 +57,11 @@ def validate_document(doc: Any, kind: str | None = None) -> str:
     import jsonschema
 
     kind = kind or schema_for(doc)
+    if kind == "set" and isinstance(doc, dict):
+        from .io import SET_TYPES
+
+        if doc.get("type") not in SET_TYPES:
+            raise ValidationError(f"$.type: must be one of {list(SET_TYPES)}, got {doc.get('type')!r}")
     validator = jsonschema.Draft202012Validator(load_schema(kind))
     errors = sorted(validator.iter_errors(doc), key=lambda e: (len(list(e.absolute_path)), e.json_path))
     if errors:

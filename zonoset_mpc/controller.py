@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from zonoset import ConstrainedZonotope, HPolytope, SolverError, ValidationError
-from zonoset._validate import as_matrix, as_scalar
+from zonoset.validation import as_matrix, as_scalar
 
 from .qp import NominalQP
 from .system import LinearSystem, dlqr

@@ -6,6 +6,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from zonoset.atomic import save_figure_atomic
+
 __all__ = ["plot_states_inputs", "plot_tube_2d", "plot_solve_times"]
 
 
@@ -44,7 +46,7 @@ def plot_states_inputs(traj: Any, *, state_names: Sequence[str] | None = None, i
     ax[-1, 0].set_xlabel("time")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_figure_atomic(fig, path, dpi=100)
     return fig
 
 
@@ -72,7 +74,7 @@ def plot_tube_2d(traj: Any, gamma: Any, *, dims=(0, 1), X: Any = None, every: in
     a.autoscale_view()
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_figure_atomic(fig, path, dpi=100)
     return fig
 
 
@@ -87,5 +89,5 @@ def plot_solve_times(times: dict, *, path: str | None = None):
     a.legend(fontsize=8)
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_figure_atomic(fig, path, dpi=100)
     return fig

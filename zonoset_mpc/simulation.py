@@ -8,7 +8,7 @@ from typing import Any, Callable
 import numpy as np
 
 from zonoset import HPolytope, ValidationError, Zonotope
-from zonoset._validate import as_int
+from zonoset.validation import as_int
 
 __all__ = [
     "Trajectory", "simulate", "uniform_disturbance", "vertex_disturbance", "sinusoid_disturbance",

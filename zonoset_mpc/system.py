@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from zonoset import ValidationError
-from zonoset._validate import as_matrix, as_scalar
+from zonoset.validation import as_matrix, as_scalar
 
 __all__ = ["LinearSystem", "dlqr"]
 

@@ -10,7 +10,7 @@ import numpy as np
 
 import zonoset as zs
 from zonoset import ConstrainedZonotope, HPolytope, InfeasibleError, ValidationError, Zonotope
-from zonoset._validate import as_int, as_matrix
+from zonoset.validation import as_int, as_matrix
 
 from .system import LinearSystem, dlqr
 

@@ -230,6 +230,11 @@ class HexacopterPlant:
         Current time (s).
     gust : ndarray (3,)
         Current gust input disturbance on vx, vy, vz (m/s).
+    position : ndarray (3,)
+        NED position (m), integrated from the *true* velocities with the
+        trapezoidal rule on the internal ``dt`` grid (error ~ dt^2, i.e.
+        negligible at dt = 0.01 s).  Not used by the plant itself; it is the
+        hook the position-level closed loops (Tube-MPC study) read.
     """
 
     def __init__(self, params: HexacopterPlantParams | None = None, seed: int = 0) -> None:
@@ -248,8 +253,9 @@ class HexacopterPlant:
         self._gust_rng = np.random.default_rng(gust_ss)
         self._noise_rng = np.random.default_rng(noise_ss)
 
-    def reset(self, state: np.ndarray | None = None, seed: int | None = None) -> None:
-        """Reset time, gust and state (random streams continue unless ``seed`` given).
+    def reset(self, state: np.ndarray | None = None, seed: int | None = None,
+              position: Sequence[float] | np.ndarray | None = None) -> None:
+        """Reset time, gust, state and position (random streams continue unless ``seed`` given).
 
         Parameters
         ----------
@@ -258,6 +264,8 @@ class HexacopterPlant:
             continuous state (see :func:`plant_continuous_ss`). Default zeros.
         seed : int, optional
             Re-seed the random streams.
+        position : array_like (3,), optional
+            Initial NED position (m). Default zeros.
         """
         if seed is not None:
             self._seed_rngs(seed)
@@ -273,6 +281,10 @@ class HexacopterPlant:
             if not np.all(np.isfinite(x)):
                 raise ValueError("reset: state must be finite")
         self._x = x
+        pos = np.zeros(N_VEL) if position is None else np.asarray(position, dtype=float)
+        if pos.shape != (N_VEL,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"reset: position must be 3 finite values, got shape {pos.shape}")
+        self.position = pos.copy()
         self.gust = np.zeros(N_VEL)
         self.t = 0.0
 
@@ -299,9 +311,12 @@ class HexacopterPlant:
         a = self._gust_a
         drive = math.sqrt(1.0 - a * a) * std
         d = np.zeros(N_IN)
+        half_dt = 0.5 * p.dt
         for _ in range(p.substeps):
             d[:N_VEL] = self.gust
+            v_before = self._x[0:2 * N_VEL:2]
             self._x = self._Ad @ self._x + self._Bd @ (u_cmd + d)
+            self.position = self.position + half_dt * (v_before + self._x[0:2 * N_VEL:2])
             g = a * self.gust + drive * self._gust_rng.standard_normal(N_VEL)
             self.gust = np.clip(g, -bound, bound)
         self.t += p.Ts
@@ -440,6 +455,7 @@ def collect_identification_data(
     train_s: float = 180.0,
     valid_s: float = 90.0,
     params: HexacopterPlantParams | None = None,
+    amplitude: Sequence[float] = DEFAULT_AMPLITUDE,
 ) -> IdentData:
     """Run two independent multi-step experiments on the stand-in plant.
 
@@ -450,6 +466,8 @@ def collect_identification_data(
     train_s, valid_s : float
         Durations (s) of the training and validation experiments.
     params : HexacopterPlantParams, optional
+    amplitude : sequence of 4 floats
+        Multi-step amplitudes (m/s, m/s, m/s, rad), see :func:`multistep_experiment`.
 
     Returns
     -------
@@ -460,7 +478,7 @@ def collect_identification_data(
     seeds = np.random.SeedSequence(seed).generate_state(4)
     parts = []
     for duration, s_exp, s_plant in ((train_s, seeds[0], seeds[1]), (valid_s, seeds[2], seeds[3])):
-        u = multistep_experiment(duration, int(s_exp), Ts=p.Ts)
+        u = multistep_experiment(duration, int(s_exp), amplitude=amplitude, Ts=p.Ts)
         sim = simulate_plant(u, int(s_plant), p)
         parts.append(IdentSegment(t=sim["t"], u=sim["u"], y=sim["y"]))
     return IdentData(train=parts[0], valid=parts[1])
