@@ -70,6 +70,11 @@ def _cmd_example(args: argparse.Namespace) -> int:
         from zonoset_mpc.examples.double_integrator import run_double_integrator_example
 
         run_double_integrator_example(out, progress=_progress)
+    elif args.name == "hexacopter":
+        from zonoset_mpc.models.hexacopter import run_hexacopter_example
+
+        out.mkdir(parents=True, exist_ok=True)
+        run_hexacopter_example(out, quick=args.quick, progress=_progress)
     else:  # pragma: no cover - argparse restricts the choices
         raise UserError(f"unknown example {args.name!r}")
     _progress(f"results in {out}/ (results.json, results.md, *.png)")
@@ -158,8 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_cmd_tube)
 
     e = add("example", "run a worked example and write results.json, results.md and plots",
-            "zonoset example double-integrator --out results")
-    e.add_argument("name", choices=["double-integrator"])
+            "zonoset example hexacopter --out results")
+    e.add_argument("name", choices=["double-integrator", "hexacopter"])
+    e.add_argument("--quick", action="store_true", help="shorter runs (seconds), for smoke tests")
     e.add_argument("--out", default="results", help="output directory (default: results)")
     e.set_defaults(func=_cmd_example)
 

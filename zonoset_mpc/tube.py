@@ -162,7 +162,8 @@ def design_tube(
     gamma_hrep = None
     if isinstance(G, Zonotope):
         m = G.compact().n_gens
-        if G.dim == 1 or comb(m, G.dim - 1) <= GAMMA_HREP_MAX_SUBSETS:
+        r = G.dim if idx is None else idx.size  # facets are enumerated in Γ's affine hull
+        if r == 1 or comb(m, r - 1) <= GAMMA_HREP_MAX_SUBSETS:
             gamma_hrep = G.to_hpolytope()
     term = term_g = None
     if terminal == "mpi":
