@@ -75,6 +75,11 @@ def _cmd_example(args: argparse.Namespace) -> int:
 
         out.mkdir(parents=True, exist_ok=True)
         run_hexacopter_example(out, quick=args.quick, progress=_progress)
+    elif args.name == "quadrotor":
+        from zonoset_mpc.models.quadrotor import run_quadrotor_example
+
+        out.mkdir(parents=True, exist_ok=True)
+        run_quadrotor_example(out, quick=args.quick, progress=_progress)
     else:  # pragma: no cover - argparse restricts the choices
         raise UserError(f"unknown example {args.name!r}")
     _progress(f"results in {out}/ (results.json, results.md, *.png)")
@@ -164,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = add("example", "run a worked example and write results.json, results.md and plots",
             "zonoset example hexacopter --out results")
-    e.add_argument("name", choices=["double-integrator", "hexacopter"])
+    e.add_argument("name", choices=["double-integrator", "hexacopter", "quadrotor"])
     e.add_argument("--quick", action="store_true", help="shorter runs (seconds), for smoke tests")
     e.add_argument("--out", default="results", help="output directory (default: results)")
     e.set_defaults(func=_cmd_example)

@@ -411,7 +411,9 @@ class QPModel:
         up = np.where(np.isfinite(hi), hi, 1e30)
         low = np.where(np.isfinite(lo), lo, -1e30)
         self._dq.setup(H, q.copy(), self._dA, up, low, sense)
-        self._dq.settings = {"primal_tol": max(self._tol.feasibility, 1e-10), "iter_limit": 10000}
+        # eq_reduction=1: eliminate equalities first; without it DAQP reported false infeasibility on
+        # G-rep MPC QPs (many equality rows) after warm starts
+        self._dq.settings = {"primal_tol": max(self._tol.feasibility, 1e-10), "iter_limit": 10000, "eq_reduction": 1}
 
     def _check_pattern(self, lo: np.ndarray, hi: np.ndarray) -> None:
         if lo.shape != (self.k,) or hi.shape != (self.k,):

@@ -19,6 +19,10 @@ from .qp import NominalQP
 from .system import LinearSystem, dlqr
 from .tube import TubeDesign, as_hpolytope
 
+#: Smallest scale of the terminal set around a target at the border of the tightened sets
+#: (keeps the generator-variable bounds of the G-rep from collapsing to equalities).
+TERMINAL_LAMBDA_MIN = 1e-6
+
 __all__ = ["ControlResult", "TubeMPC", "MPC", "LQRController", "PIDController", "steady_state_target"]
 
 
@@ -163,7 +167,26 @@ class TubeMPC(_RefMixin):
                              initial="free" if initial == "free" else "given", gamma=gamma, backend=solver,
                              input_blocking=input_blocking)
         self._ulo, self._uhi = d.U.interval_hull()
+        self._has_terminal = d.terminal is not None
+        self._last_lam = 1.0
         self.reset()
+
+    def _terminal_for(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """Terminal set for the target (x_s, u_s): ``x_s + λ O`` with ``λ = 1 - gauge``.
+
+        O is the maximal invariant set of ``ξ+ = (A - BK) ξ`` inside ``C = {X ⊖ Γ, -Kξ ∈ U ⊖ KΓ}``
+        (the regulation terminal set). With ``(x_s, u_s) ∈ (1 - λ) C``, the set ``x_s + λ O`` is
+        invariant under ``v = u_s - K (ξ - x_s)`` and lies in C, so it is a valid terminal set for
+        the target. For the zero target it is O itself.
+        """
+        if not self._has_terminal:
+            return None
+        d = self.design
+        x_s, u_s = xs[-1], us[-1]
+        tiny = np.finfo(float).tiny
+        g = max(float(np.max(d.X_tight.H @ x_s / np.maximum(d.X_tight.h, tiny))),
+                float(np.max(d.U_tight.H @ u_s / np.maximum(d.U_tight.h, tiny))), 0.0)
+        return x_s, max(1.0 - g, TERMINAL_LAMBDA_MIN)
 
     def step(self, x: Any, ref: Any = None) -> ControlResult:
         """One control step: solve the nominal QP and apply ``u = v* - K (x - ξ*)``."""
@@ -173,7 +196,7 @@ class TubeMPC(_RefMixin):
         xi0 = None
         if self.initial == "nominal":
             xi0 = x if self._plan is None else self._plan[0][1]
-        X, V, r = self._qp.solve(x, xs, us, xi0)
+        X, V, r = self._qp.solve(x, xs, us, xi0, terminal=self._terminal_for(xs, us))
         K = self.design.K
         if r.ok:
             self._plan = (X, V)

@@ -122,7 +122,7 @@ class NominalQP:
             for k in range(N):
                 rows.add({self._x(k): X.H}, X.n_facets, -np.inf, X.h)
                 rows.add({self._v(k): U.H}, U.n_facets, -np.inf, U.h)
-            rows.add({self._x(N): Xf.H}, Xf.n_facets, -np.inf, Xf.h)
+            self._term = {"hi": rows.add({self._x(N): Xf.H}, Xf.n_facets, -np.inf, Xf.h), "set": Xf}
         else:
             for kind, k, S, off in self._gen:
                 if kind == "g":
@@ -132,10 +132,11 @@ class NominalQP:
                 else:
                     var = self._x(k) if kind == "x" else self._v(k)
                     dim = nx if kind == "x" else nu
-                    rows.add({var: sp.eye(dim), off: -S.generators}, dim, S.center, S.center)
-                if S.n_cons:
-                    rows.add({off: S.A}, S.n_cons, S.b, S.b)
-                rows.add({off: sp.eye(S.n_gens)}, S.n_gens, -1.0, 1.0)
+                    eq = rows.add({var: sp.eye(dim), off: -S.generators}, dim, S.center, S.center)
+                cons = rows.add({off: S.A}, S.n_cons, S.b, S.b) if S.n_cons else slice(0, 0)
+                box = rows.add({off: sp.eye(S.n_gens)}, S.n_gens, -1.0, 1.0)
+                if kind == "x" and k == N:
+                    self._term = {"eq": eq, "cons": cons, "box": box, "set": S}
         if input_blocking is not None:
             Nc = int(input_blocking)
             if not 1 <= Nc <= N:
@@ -156,11 +157,28 @@ class NominalQP:
     def _v(self, k: int) -> int:
         return self.o_v + k * self.nu
 
-    def solve(self, x: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray, xi0: np.ndarray | None = None
+    def _terminal_shift(self, lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, lam: float) -> None:
+        """Replace the terminal constraint ``ξ_N ∈ Xf`` by ``ξ_N ∈ centre + lam Xf`` (vectors only)."""
+        t, S = self._term, self._term["set"]
+        if "hi" in t:
+            hi[t["hi"]] = lam * S.h + S.H @ centre
+            return
+        # ξ_N = centre + lam (c + G α)  <=>  ξ_N - G α' = centre + lam c,  A α' = lam b,  |α'| <= lam
+        lo[t["eq"]] = centre + lam * S.center
+        hi[t["eq"]] = lo[t["eq"]]
+        lo[t["cons"]] = lam * S.b
+        hi[t["cons"]] = lo[t["cons"]]
+        lo[t["box"]] = -lam
+        hi[t["box"]] = lam
+
+    def solve(self, x: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray, xi0: np.ndarray | None = None,
+              terminal: tuple[np.ndarray, float] | None = None
               ) -> tuple[np.ndarray | None, np.ndarray | None, SolveResult]:
         """Solve for measured state ``x`` (nx,), references (N+1, nx) and (N, nu).
 
-        Returns the nominal state plan (N+1, nx), input plan (N, nu) and the solver result.
+        ``terminal = (centre, lam)`` moves the terminal set to ``centre + lam Xf``
+        (see :meth:`zonoset_mpc.TubeMPC.step`). Returns the nominal state plan
+        (N+1, nx), input plan (N, nu) and the solver result.
         """
         N, nx, nu = self.N, self.nx, self.nu
         q = self._q
@@ -177,6 +195,8 @@ class NominalQP:
         else:
             lo[s] = x - self._gamma.center
             hi[s] = lo[s]
+        if terminal is not None:
+            self._terminal_shift(lo, hi, terminal[0], terminal[1])
         r = self.model.solve(q=q, lo=lo, hi=hi)
         if not r.ok:
             return None, None, r

@@ -243,7 +243,7 @@ def test_mpc_input_blocking(problem):
     p = problem
     c = MPC(p["system"], p["X"], p["U"], p["Q"], p["R"], p["horizon"], solver="daqp", input_blocking=2)
     V = c.step(X0).plan[1]
-    np.testing.assert_array_equal(V[2:], np.broadcast_to(V[1], V[2:].shape))
+    np.testing.assert_allclose(V[2:], np.broadcast_to(V[1], V[2:].shape), rtol=0, atol=1e-12)  # blocked inputs
     with pytest.raises(ValidationError, match=r"input_blocking \(control horizon\) must be in \[1, 9\], got 10"):
         MPC(p["system"], p["X"], p["U"], p["Q"], p["R"], p["horizon"], input_blocking=10)
 

@@ -484,3 +484,29 @@ def test_tube_law(design):
     assert Xp.shape == (10, 2) and Vp.shape == (9, 1)
     assert np.all(design.terminal.H @ Xp[-1] <= design.terminal.h + 1e-7)
     assert np.all(design.gamma_hrep.H @ (x - Xp[0]) <= design.gamma_hrep.h + 1e-7)
+
+
+@pytest.mark.parametrize("rep", ["hrep", "grep"])
+def test_terminal_set_follows_a_nonzero_target(design, rep):
+    """With the MPI terminal set, a set-point (3, 0) is reached (no stall at the regulation terminal set),
+    with no tube exits, all QPs optimal, and the terminal constraint x_s + λ O respected by the plan."""
+    c = TubeMPC(design, rep=rep, solver="daqp")
+    ref = np.array([3.0, 0.0])
+    rng = np.random.default_rng(0)
+    w_of = uniform_disturbance(design.W)
+    x = X0.copy()
+    exits = 0
+    for k in range(40):
+        r = c.step(x, ref)
+        assert r.status == "optimal"
+        x_next = design.system.step(x, r.u, w_of(k, x, rng))
+        Xp = r.plan[0]
+        exits += int(not design.gamma_hrep.contains(x_next - Xp[1]))
+        # terminal state inside x_s + λ O, checked on O's H-rep with an independent gauge computation
+        g = max(float(np.max(design.X_tight.H @ ref / design.X_tight.h)), 0.0)
+        lam = 1.0 - g
+        O = design.terminal
+        assert np.all(O.H @ (Xp[-1] - ref) <= lam * O.h + 1e-6)
+        x = x_next
+    assert exits == 0
+    assert abs(x[0] - 3.0) < 0.3 and abs(x[1]) < 0.3

@@ -57,7 +57,8 @@ __all__ = [
     "CONTROLLERS", "SCENARIOS", "DT_POS", "HORIZON", "CONTROL_HORIZON", "STUDY_MAX_TILT",
     "study_params", "acceleration_limits", "position_weights", "position_system", "design_position_tube",
     "tube_half_widths", "make_controller", "scenario_setup", "run_scenario", "scenario_metrics",
-    "plot_circle", "plot_position_errors", "plot_attitude", "run_quadrotor_example", "SOURCE_TABLE",
+    "plot_circle", "plot_position_errors", "plot_tube_errors", "plot_attitude", "run_quadrotor_example",
+    "SOURCE_TABLE", "CASES",
     "SOURCE_TUBE_HALF_WIDTH",
 ]
 
@@ -546,7 +547,8 @@ def plot_circle(records: dict[str, dict], path: Any = None, dpi: int = 100):
     return fig
 
 
-def plot_position_errors(records: dict[str, dict], half_width: Any = None, path: Any = None, title: str = "", dpi: int = 100):
+def plot_position_errors(records: dict[str, dict], half_width: Any = None, path: Any = None, title: str = "",
+                         dpi: int = 100):
     """Position errors vs time (three axes) for every controller, with the band 𝕊 = ±half_width."""
     fig, ax = _figure(3, 1, (8, 7))
     for name, log in records.items():
@@ -791,10 +793,12 @@ def run_quadrotor_example(out_dir: Any, *, quick: bool = False, progress: Callab
         "example": "quadrotor", "quick": bool(quick),
         "source": "Tube-MPC position + CFO-MCC attitude quadrotor control (comparison with MPC, PID)",
         "settings": {"dt_pos": DT_POS, "dt_sim": DT_SIM, "horizon": HORIZON, "control_horizon": CONTROL_HORIZON,
-                     "Q_diag": [Q_POS] * 3 + [Q_VEL] * 3, "R_diag": [R_ACC] * 3, "max_tilt_deg": math.degrees(p.max_tilt),
+                     "Q_diag": [Q_POS] * 3 + [Q_VEL] * 3, "R_diag": [R_ACC] * 3,
+                     "max_tilt_deg": math.degrees(p.max_tilt),
                      "accel_limits": hi.tolist(), "v_max": V_MAX, "n_sigma": N_SIGMA, "w_pos_box": W_POS_BOX,
                      "pid": dict(zip(("kp", "kd", "ki"), (g.tolist() for g in _pid_gains(p)))),
-                     "K": design.K.tolist(), "wind_speed": list(WIND_SPEED), "wind_force": wind_force(WIND_SPEED, p).tolist(),
+                     "K": design.K.tolist(), "wind_speed": list(WIND_SPEED),
+                     "wind_force": wind_force(WIND_SPEED, p).tolist(),
                      "durations_s": {sc: (QUICK_DURATION if quick else DURATIONS[sc]) for sc in SCENARIOS},
                      "cases": {case: {"scenario": sc, "sigma": sig} for case, (sc, sig) in cases.items()}},
         "tube": {"half_width": hw.tolist(), "source_half_width": SOURCE_TUBE_HALF_WIDTH,
@@ -802,7 +806,8 @@ def run_quadrotor_example(out_dir: Any, *, quick: bool = False, progress: Callab
                                                    design.gamma.interval_hull()[1][3:]).tolist(),
                  "s": int(design.tube.s), "alpha": float(design.tube.alpha), "n_generators": int(design.gamma.n_gens),
                  "gamma_facets": int(design.gamma_hrep.H.shape[0]),
-                 "accel_tight": ut_hi.tolist(), "accel_tight_lo": ut_lo.tolist(), "velocity_tight": xt_hi[3:].tolist(),
+                 "accel_tight": ut_hi.tolist(), "accel_tight_lo": ut_lo.tolist(),
+                 "velocity_tight": xt_hi[3:].tolist(),
                  "terminal_facets": None if design.terminal is None else int(design.terminal.H.shape[0]),
                  "design_time_s": t_design},
         "metrics": metrics, "tube_vs_mpc_rmse_reduction_pct": red, "tube_check_bounded": chk,
