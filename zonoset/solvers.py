@@ -39,6 +39,8 @@ from .tolerances import DEFAULT, Tolerances
 
 __all__ = ["SolveResult", "LPModel", "QPModel", "solve_lp", "QP_BACKENDS", "STATUSES"]
 
+_DAQP_INF = 1e30  # DAQP's "no bound" value
+
 STATUSES = ("optimal", "infeasible", "unbounded", "limit", "error")
 QP_BACKENDS = ("clarabel", "daqp")
 
@@ -408,8 +410,10 @@ class QPModel:
         sense = np.where(self._eq, 5, 0).astype(np.int32)
         self._dq = daqp.Model()
         self._dsense = sense
-        up = np.where(np.isfinite(hi), hi, 1e30)
-        low = np.where(np.isfinite(lo), lo, -1e30)
+        self._fin_hi, self._fin_lo = np.isfinite(hi), np.isfinite(lo)
+        up = np.where(self._fin_hi, hi, _DAQP_INF)
+        low = np.where(self._fin_lo, lo, -_DAQP_INF)
+        self._dup, self._dlow = up.copy(), low.copy()
         self._dq.setup(H, q.copy(), self._dA, up, low, sense)
         # eq_reduction=1: eliminate equalities first; without it DAQP reported false infeasibility on
         # G-rep MPC QPs (many equality rows) after warm starts
@@ -422,14 +426,19 @@ class QPModel:
                 and np.array_equal(np.isfinite(lo) & ~self._eq, self._has_lo)):
             raise ValidationError("QPModel.solve: the equality / infinite-bound pattern of lo, hi changed")
 
-    def solve(self, q: Any = None, lo: Any = None, hi: Any = None) -> SolveResult:
-        """Solve, after replacing the vectors given (shapes (n,), (k,), (k,))."""
+    def solve(self, q: Any = None, lo: Any = None, hi: Any = None, *, check: bool = True) -> SolveResult:
+        """Solve, after replacing the vectors given (shapes (n,), (k,), (k,)).
+
+        ``check=False`` skips the shape / pattern check of lo and hi: for callers that build
+        them from the construction-time vectors (the MPC hot path).
+        """
         if lo is not None or hi is not None:
             if lo is None or hi is None:
                 raise ValidationError("QPModel.solve: give lo and hi together")
             lo = np.asarray(lo, float)
             hi = np.asarray(hi, float)
-            self._check_pattern(lo, hi)
+            if check:
+                self._check_pattern(lo, hi)
         if q is not None:
             q = np.asarray(q, float)
         if self.backend == "clarabel":
@@ -460,8 +469,11 @@ class QPModel:
         if q is not None:
             upd["f"] = q
         if lo is not None:
-            upd["bupper"] = np.where(np.isfinite(hi), hi, 1e30)
-            upd["blower"] = np.where(np.isfinite(lo), lo, -1e30)
+            up, low = self._dup, self._dlow
+            up[self._fin_hi] = hi[self._fin_hi]
+            low[self._fin_lo] = lo[self._fin_lo]
+            upd["bupper"] = up
+            upd["blower"] = low
         t0 = time.perf_counter()
         if upd:
             self._dq.update(**upd)

@@ -71,6 +71,7 @@ class _RefMixin:
         """Forget the previous plan and the reference cache."""
         self._plan = None
         self._ref_key, self._ref_cache = None, None
+        self._zero_ref = None
 
     def _state(self, x: Any) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -82,21 +83,22 @@ class _RefMixin:
         N, nx, nu = self._qp.N, self._sys.nx, self._sys.nu
         A, B = self._sys.A, self._sys.B
         if ref is None:
-            return np.zeros((N + 1, nx)), np.zeros((N, nu))
+            if self._zero_ref is None:
+                self._zero_ref = (np.zeros((N + 1, nx)), np.zeros((N, nu)))
+            return self._zero_ref
         r = np.asarray(ref, dtype=float)
+        key = (r.shape, r.tobytes())
+        if key == self._ref_key:
+            return self._ref_cache
         C = self._C
         ny = C.shape[0]
         if r.ndim == 1:
             r = np.tile(r, (N + 1, 1))
         if r.ndim != 2 or r.shape[0] != N + 1 or r.shape[1] not in (nx, ny):
-            raise ValidationError(
-                f"ref must have shape ({ny},), ({nx},), ({N + 1}, {ny}) or ({N + 1}, {nx}); got {np.shape(ref)}"
-            )
+            shapes = list(dict.fromkeys([f"({ny},)", f"({nx},)", f"({N + 1}, {ny})", f"({N + 1}, {nx})"]))
+            raise ValidationError(f"ref must have shape {' or '.join(shapes)}; got {np.shape(ref)}")
         if not np.all(np.isfinite(r)):
             raise ValidationError("ref must be finite")
-        key = r.tobytes()
-        if key == self._ref_key:
-            return self._ref_cache
         xs = np.empty((N + 1, nx))
         us = np.empty((N, nu))
         as_output = self._C_given and r.shape[1] == ny

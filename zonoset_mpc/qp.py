@@ -148,6 +148,7 @@ class NominalQP:
         H = sp.block_diag(Hd + [REG_GENERATOR * sp.eye(nz - nx * (N + 1) - nu * N)], format="csc")
         self._Q, self._R, self._P = (np.asarray(Q, float), np.asarray(R, float), np.asarray(P, float))
         self._q = np.zeros(nz)
+        self._q_for = (None, None)
         self.model = QPModel(H, self._q, M, self._lo, self._hi, backend=backend)
         self.n_constraints = M.shape[0]
 
@@ -182,8 +183,11 @@ class NominalQP:
         """
         N, nx, nu = self.N, self.nx, self.nu
         q = self._q
-        q[: nx * (N + 1)] = -np.concatenate([x_ref[:N] @ self._Q.T, (self._P @ x_ref[N])[None]], axis=0).ravel()
-        q[self.o_v:self.o_v + nu * N] = -(u_ref @ self._R.T).ravel()
+        if x_ref is not self._q_for[0] or u_ref is not self._q_for[1]:  # references change rarely
+            q[: nx * N] = -(x_ref[:N] @ self._Q.T).ravel()
+            q[nx * N: nx * (N + 1)] = -(self._P @ x_ref[N])
+            q[self.o_v:self.o_v + nu * N] = -(u_ref @ self._R.T).ravel()
+            self._q_for = (x_ref, u_ref)
         lo, hi = self._lo, self._hi
         s = self._init
         if self.initial in ("state", "given"):
@@ -197,7 +201,7 @@ class NominalQP:
             hi[s] = lo[s]
         if terminal is not None:
             self._terminal_shift(lo, hi, terminal[0], terminal[1])
-        r = self.model.solve(q=q, lo=lo, hi=hi)
+        r = self.model.solve(q=q, lo=lo, hi=hi, check=False)
         if not r.ok:
             return None, None, r
         z = r.x
