@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
-import scipy.linalg
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
@@ -203,12 +202,10 @@ def plant_continuous_ss(params: HexacopterPlantParams) -> tuple[np.ndarray, np.n
 
 def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation via the augmented matrix exponential."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = scipy.linalg.expm(M * dt)
-    return E[:n, :n], E[:n, n:]
+    from ..system import LinearSystem
+
+    d = LinearSystem.from_continuous(A, B, dt)
+    return d.A, d.B
 
 
 class HexacopterPlant:

@@ -406,12 +406,10 @@ def force_disturbance_bound(n_sigma: float = 3.0, wind_speed: Any = (0.0, 0.0, 0
 # ----------------------------------------------------------------------------
 def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of ``x' = A x + B u``."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = scipy.linalg.expm(M * dt)
-    return E[:n, :n], E[:n, n:]
+    from ..system import LinearSystem
+
+    d = LinearSystem.from_continuous(A, B, dt)
+    return d.A, d.B
 
 
 def _foh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
