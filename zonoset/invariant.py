@@ -219,10 +219,8 @@ def _alpha_lp(As: np.ndarray, W: ConvexSet, thresh: float, tol: Tolerances) -> f
         return lower
     from .ops.predicates import contains_set
 
-    for a in (thresh, ):
-        if contains_set(a * W, As @ W, tol=tol, method="lp"):
-            return a
-    return np.inf
+    # only the threshold itself matters: α_o <= thresh is all the stopping rule needs
+    return thresh if contains_set(thresh * W, As @ W, tol=tol, method="lp") else np.inf
 
 
 def _f_alpha_s(A: np.ndarray, W: ConvexSet, s: int, alpha: float) -> ConvexSet:
@@ -455,7 +453,7 @@ def tighten(X: ConvexSet, U: ConvexSet, Gamma: ConvexSet, K: Any, *, tol: Tolera
     Raises InfeasibleError naming the set when a tightened set is empty, with
     the depth by which it is empty (the negative Chebyshev radius).
     """
-    K = np.atleast_2d(as_matrix(np.atleast_2d(np.asarray(K, dtype=float)), "K", copy=False))
+    K = as_matrix(np.atleast_2d(np.asarray(K, dtype=float)), "K", copy=False)
     if K.shape != (U.dim, X.dim):
         raise DimensionError(f"K must have shape ({U.dim}, {X.dim}) (input dim, state dim), got {K.shape}")
     if Gamma.dim != X.dim:

@@ -46,7 +46,7 @@ def linear_map(M: Any, S: ConvexSet, *, tol: Tolerances = DEFAULT) -> ConvexSet:
     square and invertible (rank decided with ``tol.rank``); otherwise the
     bounded polytope is converted to a CZ (2n LPs) and a CZ is returned.
     """
-    M = np.atleast_2d(as_matrix(np.atleast_2d(np.asarray(M, dtype=float)), "M", copy=False))
+    M = as_matrix(np.atleast_2d(np.asarray(M, dtype=float)), "M", copy=False)
     if M.shape[1] != S.dim:
         raise DimensionError(f"linear map: M must have {S.dim} columns (the set's dimension), got shape {M.shape}")
     if isinstance(S, Zonotope):
@@ -83,7 +83,7 @@ def scale(a: float, S: ConvexSet) -> ConvexSet:
     return linear_map(a * np.eye(S.dim), S)
 
 
-def project(S: ConvexSet, dims: Any) -> ConvexSet:
+def project(S: ConvexSet, dims: Any, *, tol: Tolerances = DEFAULT) -> ConvexSet:
     """Exact projection of S onto the coordinates ``dims`` (a sequence of distinct indices).
 
     Zonotopes and CZs keep their type; an HPolytope (bounded) becomes a CZ.
@@ -94,4 +94,4 @@ def project(S: ConvexSet, dims: Any) -> ConvexSet:
     if np.any(idx < 0) or np.any(idx >= S.dim) or len(set(idx.tolist())) != idx.size:
         raise ValidationError(f"dims must be distinct indices in [0, {S.dim}), got {idx.tolist()}")
     P = np.eye(S.dim)[idx]
-    return linear_map(P, S if not isinstance(S, HPolytope) else ConstrainedZonotope.from_hpolytope(S))
+    return linear_map(P, S if not isinstance(S, HPolytope) else ConstrainedZonotope.from_hpolytope(S, tol=tol))

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .._validate import as_int
-from ..errors import EmptySetError, SolverError, ValidationError
+from ..errors import EmptySetError, ValidationError
 from ..sets import ConstrainedZonotope, ConvexSet, HPolytope, Zonotope
 from ..solvers import LPModel
 from ..tolerances import DEFAULT
@@ -104,12 +104,10 @@ def _sample_cz(Z: ConstrainedZonotope, k: int, rng) -> np.ndarray:
 def _sample_hpoly(P: HPolytope, k: int, rng) -> np.ndarray:
     from .convert import chebyshev_center
 
-    try:
-        x0, _ = chebyshev_center(P)
-    except ValidationError:
-        raise ValidationError(f"sample: {P!r} is unbounded; sampling needs a bounded set") from None
-    except SolverError:
-        raise
-    if not np.all(np.isfinite(P.interval_hull()[0])) or not np.all(np.isfinite(P.interval_hull()[1])):
+    lo, hi = P.interval_hull()
+    if np.any(lo > hi):
+        raise EmptySetError(f"sample: {P!r} is empty")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise ValidationError(f"sample: {P!r} is unbounded; sampling needs a bounded set")
+    x0, _ = chebyshev_center(P)
     return _hit_and_run(x0, np.eye(P.dim), P.H, P.h, k, rng)

@@ -103,7 +103,7 @@ class HPolytope(ConvexSet):
         """Exact projection; returned as a ConstrainedZonotope (bounded polytopes only)."""
         from ..ops.affine import project
 
-        return project(self, dims)
+        return project(self, dims, tol=tol)
 
     def is_bounded(self, *, tol: Tolerances = DEFAULT) -> bool:
         """True when every support value in ``±e_i`` is finite (2n LPs); empty sets are bounded."""
